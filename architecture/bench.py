@@ -18,8 +18,8 @@ import time
 from collections import Counter
 from collections.abc import Sequence
 
-from architecture.interfaces.errors import InputError
-from architecture.runner import load_all, local_robot, run_episode
+from forethought.architecture.interfaces.errors import InputError
+from forethought.architecture.runner import load_all, local_robot, run_episode
 
 
 def bench(task: str, embodiment: str, episodes: int, scenario: str = "nominal",

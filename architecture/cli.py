@@ -13,11 +13,22 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from architecture.interfaces.errors import BusError, ForethoughtError, InputError, RuntimeFault
+from forethought.architecture.interfaces.errors import (
+    BusError,
+    ForethoughtError,
+    InputError,
+    RuntimeFault,
+)
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_FAULT = 0, 1, 2, 3
 
 ROLE_HELP = "map a task's hand role to another arm of the embodiment, e.g. primary=right"
+
+
+def _version() -> str:
+    import forethought
+
+    return forethought.__version__
 
 
 def _err(msg: str) -> None:
@@ -36,7 +47,7 @@ def _print_input_error(err: InputError) -> None:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from architecture.taskformat import validate_files
+    from forethought.architecture.taskformat import validate_files
 
     problems = validate_files([Path(f) for f in args.files])
     for d in problems:
@@ -48,7 +59,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
-    from architecture.runner import load_all
+    from forethought.architecture.runner import load_all
 
     loaded = load_all(args.task, args.embodiment, roles=args.role)
     print(loaded.compiled.render(args.format))
@@ -56,7 +67,11 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_embodiments(args: argparse.Namespace) -> int:
-    from architecture.embodiment import embodiment_summary, load_embodiment, shipped_embodiments
+    from forethought.architecture.embodiment import (
+        embodiment_summary,
+        load_embodiment,
+        shipped_embodiments,
+    )
 
     for _name, path in sorted(shipped_embodiments().items()):
         print(embodiment_summary(load_embodiment(path)))
@@ -118,7 +133,7 @@ def _default_trace(task: str, embodiment: str, scenario: str, seed: int) -> Path
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from architecture.runner import load_all, local_robot, remote_robot, run_episode
+    from forethought.architecture.runner import load_all, local_robot, remote_robot, run_episode
 
     loaded = load_all(args.task, args.embodiment, args.scenario, args.role)
     trace = Path(args.trace) if args.trace else _default_trace(
@@ -148,9 +163,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from architecture.runner import ROBOT_NAME, load_all, reality_rng, robot_info
-    from simulator.node import serve_robot
-    from simulator.reality import build_reality
+    from forethought.architecture.runner import ROBOT_NAME, load_all, reality_rng, robot_info
+    from forethought.simulator.node import serve_robot
+    from forethought.simulator.reality import build_reality
 
     loaded = load_all(args.task, args.embodiment, args.scenario, args.role)
     world = build_reality(loaded.embodiment, loaded.task.scene, loaded.scenario,
@@ -172,7 +187,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from architecture.bench import bench
+    from forethought.architecture.bench import bench
 
     return bench(args.task, args.embodiment, args.episodes, args.scenario, args.seed, args.role)
 
@@ -203,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Manipulation tasks that are predicted in a belief simulation before "
         "they are acted.",
     )
+    p.add_argument("--version", action="version", version=f"forethought {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
 
     v = sub.add_parser("validate", help="check task files; print every error as FILE:LINE:COL")

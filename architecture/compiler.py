@@ -30,9 +30,14 @@ from typing import Protocol
 import py_trees
 from py_trees.common import Status
 
-from architecture.interfaces import Condition, EmbodimentSpec, SkillSpec
-from architecture.interfaces.errors import CompileError, Diagnostic, RuntimeFault, did_you_mean
-from architecture.taskformat.model import State, Task, Transition
+from forethought.architecture.interfaces import Condition, EmbodimentSpec, SkillSpec
+from forethought.architecture.interfaces.errors import (
+    CompileError,
+    Diagnostic,
+    RuntimeFault,
+    did_you_mean,
+)
+from forethought.architecture.taskformat.model import State, Task, Transition
 
 Outcomes = dict[str, str]
 
@@ -352,7 +357,7 @@ def _check_substitution(
 def _skill_specs(specs: Mapping[str, SkillSpec] | None) -> Mapping[str, SkillSpec]:
     if specs is not None:
         return specs
-    from skills import registry
+    from forethought.skills import registry
 
     return registry.specs()
 

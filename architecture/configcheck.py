@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from architecture.interfaces.errors import Diagnostic, EmbodimentError, did_you_mean
+from forethought.architecture.interfaces.errors import Diagnostic, EmbodimentError, did_you_mean
 
 MAX_CONFIG_BYTES = 1_000_000
 

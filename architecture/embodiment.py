@@ -26,9 +26,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from architecture.configcheck import ConfigChecker, fmt_number, read_toml, resolve_config
-from architecture.embodiment_info import derive_capabilities, embodiment_summary, with_roles
-from architecture.interfaces import (
+from forethought.architecture.configcheck import (
+    ConfigChecker,
+    fmt_number,
+    read_toml,
+    resolve_config,
+)
+from forethought.architecture.embodiment_info import (
+    derive_capabilities,
+    embodiment_summary,
+    with_roles,
+)
+from forethought.architecture.interfaces import (
     ArmSpec,
     ControllerSpec,
     EmbodimentSpec,
@@ -38,8 +47,8 @@ from architecture.interfaces import (
     SensorNoise,
     WorkcellSpec,
 )
-from architecture.interfaces.errors import did_you_mean
-from architecture.urdf import (
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.urdf import (
     CONTINUOUS_DEFAULT_RANGE,
     MAX_MODEL_BYTES,
     PYBULLET_DATA_PREFIX,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
-from architecture.configcheck import fmt_number
-from architecture.interfaces import ArmSpec, EmbodimentSpec, GripperSpec
-from architecture.interfaces.errors import Diagnostic, EmbodimentError, did_you_mean
+from forethought.architecture.configcheck import fmt_number
+from forethought.architecture.interfaces import ArmSpec, EmbodimentSpec, GripperSpec
+from forethought.architecture.interfaces.errors import Diagnostic, EmbodimentError, did_you_mean
 
 
 def derive_capabilities(arms: Sequence[ArmSpec],

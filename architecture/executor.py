@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 from py_trees.common import Status
 
-from architecture.compiler import CompiledState, CompiledTask
-from architecture.interfaces import RobotInterface, SkillResult, Surprise
-from architecture.interfaces.errors import RuntimeFault
-from skills import registry
-from skills.base import Skill, SkillContext, SkillRunner, run_skill
-from world_model import (
+from forethought.architecture.compiler import CompiledState, CompiledTask
+from forethought.architecture.interfaces import RobotInterface, SkillResult, Surprise
+from forethought.architecture.interfaces.errors import RuntimeFault
+from forethought.skills import registry
+from forethought.skills.base import Skill, SkillContext, SkillRunner, run_skill
+from forethought.world_model import (
     BeliefWorld,
     Prediction,
     Tolerances,

@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from architecture.compiler import CompiledTask, compile_task
-from architecture.embodiment import load_embodiment, with_roles
-from architecture.executor import Episode, EpisodeOptions, EpisodeResult, StateReport
-from architecture.interfaces import (
+from forethought.architecture.compiler import CompiledTask, compile_task
+from forethought.architecture.embodiment import load_embodiment, with_roles
+from forethought.architecture.executor import Episode, EpisodeOptions, EpisodeResult, StateReport
+from forethought.architecture.interfaces import (
     EmbodimentSpec,
     ObjectObservation,
     RobotCommand,
@@ -31,12 +31,12 @@ from architecture.interfaces import (
     RobotState,
     Scenario,
 )
-from architecture.interfaces.errors import Diagnostic, InputError, did_you_mean
-from architecture.scenario import load_scenario
-from architecture.taskformat import load_task
-from architecture.taskformat.model import FORMAT_VERSION, Task
-from architecture.trace import TraceWriter, to_json
-from statemachines import task_path
+from forethought.architecture.interfaces.errors import Diagnostic, InputError, did_you_mean
+from forethought.architecture.scenario import load_scenario
+from forethought.architecture.taskformat import load_task
+from forethought.architecture.taskformat.model import FORMAT_VERSION, Task
+from forethought.architecture.trace import TraceWriter, to_json
+from forethought.statemachines import task_path
 
 ROBOT_NAME = "robot"
 
@@ -173,9 +173,9 @@ def local_robot(
     loaded: Loaded, seed: int, listen: list[str] | None = None
 ) -> Iterator[tuple[Any, RobotInterface, TimedRobot]]:
     """Start the simulated robot node in this process and yield (bus, remote robot, timer)."""
-    from architecture.bus import Bus, RemoteRobot
-    from simulator.node import RobotNode
-    from simulator.reality import build_reality
+    from forethought.architecture.bus import Bus, RemoteRobot
+    from forethought.simulator.node import RobotNode
+    from forethought.simulator.reality import build_reality
 
     with ExitStack() as stack:
         world = build_reality(loaded.embodiment, loaded.task.scene, loaded.scenario,
@@ -200,7 +200,7 @@ def remote_robot(
     this run, and must not have run an episode yet (its clock reads 0): a
     mismatch is an InputError naming each difference.
     """
-    from architecture.bus import Bus, RemoteRobot
+    from forethought.architecture.bus import Bus, RemoteRobot
 
     with Bus(listen=listen or [], connect=connect) as bus:
         robot = RemoteRobot(bus, robot=ROBOT_NAME, wait=10.0)
@@ -247,9 +247,9 @@ def run_episode(
     ``forethought/episode/{episode_id}/events``; the id (task name plus a
     random suffix) is also in the trace as ``wall_episode``.
     """
-    from architecture.bus import keys
-    from skills.kinematics import kinematics_for
-    from world_model import BeliefWorld
+    from forethought.architecture.bus import keys
+    from forethought.skills.kinematics import kinematics_for
+    from forethought.world_model import BeliefWorld
 
     episode_id = f"{loaded.task.name}-{uuid.uuid4().hex[:8]}"
     events_key = keys.episode_events(episode_id)

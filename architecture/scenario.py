@@ -38,13 +38,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import simulator.scenarios
-from architecture.configcheck import ConfigChecker, read_toml, resolve_config
-from architecture.embodiment import check_format
-from architecture.interfaces import ObjectPerturbation, Push, Scenario, SensorNoise
+import forethought.simulator.scenarios
+from forethought.architecture.configcheck import ConfigChecker, read_toml, resolve_config
+from forethought.architecture.embodiment import check_format
+from forethought.architecture.interfaces import ObjectPerturbation, Push, Scenario, SensorNoise
 
 # The shipped files are package data of simulator.scenarios (pyproject.toml).
-SCENARIOS_DIR = Path(str(simulator.scenarios.__file__)).resolve().parent
+SCENARIOS_DIR = Path(str(forethought.simulator.scenarios.__file__)).resolve().parent
 ALL_OBJECTS = "*"
 
 _TOP_KEYS = ("format", "name", "description", "noise", "perturb", "push")

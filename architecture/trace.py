@@ -50,7 +50,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from architecture.interfaces.errors import Diagnostic, InputError
+from forethought.architecture.interfaces.errors import Diagnostic, InputError
 
 TRACE_FORMAT = "1"
 

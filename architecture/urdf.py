@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from architecture.interfaces import Quat
+from forethought.architecture.interfaces import Quat
 
 PYBULLET_DATA_PREFIX = "pybullet_data:"
 MAX_MODEL_BYTES = 20_000_000

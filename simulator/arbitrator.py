@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pybullet
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmCommand,
     ControllerSpec,
     EmbodimentSpec,
@@ -29,11 +29,11 @@ from architecture.interfaces import (
     GripperSpec,
     RobotCommand,
 )
-from architecture.interfaces.errors import CommandRejected, did_you_mean
-from architecture.interfaces.geometry import max_joint_steps
+from forethought.architecture.interfaces.errors import CommandRejected, did_you_mean
+from forethought.architecture.interfaces.geometry import max_joint_steps
 
 if TYPE_CHECKING:
-    from simulator.scene_builder import ArmHandles, GripperHandles
+    from forethought.simulator.scene_builder import ArmHandles, GripperHandles
 
 #: Slack on limits for floating point round-off, in the command's unit.
 LIMIT_SLACK = 1e-9

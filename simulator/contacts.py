@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from architecture.interfaces.errors import did_you_mean
-from simulator.scene_builder import GripperHandles
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.simulator.scene_builder import GripperHandles
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
 
-    from simulator.physics import _Object
+    from forethought.simulator.physics import _Object
 
 #: Contact points farther apart than this (m) are not touching.
 TOUCH_DISTANCE = 1e-3

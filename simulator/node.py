@@ -26,11 +26,11 @@ from importlib import metadata
 from types import FrameType
 from typing import Any
 
-from architecture.bus import Bus, Publisher, Service, Token, codec
-from architecture.bus.config import LEASE
-from architecture.bus.keys import robot_keys
-from architecture.interfaces import RobotInterface
-from architecture.interfaces.errors import BusError, ForethoughtError
+from forethought.architecture.bus import Bus, Publisher, Service, Token, codec
+from forethought.architecture.bus.config import LEASE
+from forethought.architecture.bus.keys import robot_keys
+from forethought.architecture.interfaces import RobotInterface
+from forethought.architecture.interfaces.errors import BusError, ForethoughtError
 
 log = logging.getLogger("forethought.sim.node")
 

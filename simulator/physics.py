@@ -37,7 +37,7 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmState,
     EmbodimentSpec,
     GripperState,
@@ -49,15 +49,15 @@ from architecture.interfaces import (
     SceneSpec,
     SensorNoise,
 )
-from architecture.interfaces.errors import InputError, did_you_mean
-from simulator.arbitrator import (
+from forethought.architecture.interfaces.errors import InputError, did_you_mean
+from forethought.simulator.arbitrator import (
     ControlArbitrator,
     send_arm_targets,
     send_gripper_command,
 )
-from simulator.contacts import TOUCH_DISTANCE, ContactsMixin  # noqa: F401  (importable here)
-from simulator.quiet import quiet_c_output
-from simulator.scene_builder import (
+from forethought.simulator.contacts import TOUCH_DISTANCE, ContactsMixin  # noqa: F401  (importable here)
+from forethought.simulator.quiet import quiet_c_output
+from forethought.simulator.scene_builder import (
     ArmHandles,
     build_marker,
     build_object,
@@ -66,7 +66,7 @@ from simulator.scene_builder import (
     load_robot_model,
     resolve_robot,
 )
-from simulator.sensors import (
+from forethought.simulator.sensors import (
     ContactLoad,
     body_velocity,
     contact_load,
@@ -76,7 +76,7 @@ from simulator.sensors import (
     read_arm,
     read_gripper,
 )
-from simulator.snapshots import RawReading, SavedState, SnapshotsMixin
+from forethought.simulator.snapshots import RawReading, SavedState, SnapshotsMixin
 
 #: Objects whose centre is below this height (m) are out of the camera's view.
 VISIBLE_MIN_Z = -0.05

@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     EmbodimentSpec,
     ObjectPerturbation,
     ObjectSpec,
@@ -20,9 +20,9 @@ from architecture.interfaces import (
     Scenario,
     SceneSpec,
 )
-from architecture.interfaces.errors import InputError, did_you_mean
-from architecture.interfaces.geometry import object_half_extents, quat_to_matrix
-from simulator.physics import PhysicsWorld
+from forethought.architecture.interfaces.errors import InputError, did_you_mean
+from forethought.architecture.interfaces.geometry import object_half_extents, quat_to_matrix
+from forethought.simulator.physics import PhysicsWorld
 
 #: ObjectPerturbation.object value that means every object of the scene.
 EVERY_OBJECT = "*"

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pybullet
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmSpec,
     ControllerSpec,
     EmbodimentSpec,
@@ -23,8 +23,8 @@ from architecture.interfaces import (
     ObjectSpec,
     WorkcellSpec,
 )
-from architecture.interfaces.errors import EmbodimentError, InputError, did_you_mean
-from architecture.interfaces.geometry import GRAVITY
+from forethought.architecture.interfaces.errors import EmbodimentError, InputError, did_you_mean
+from forethought.architecture.interfaces.geometry import GRAVITY
 
 #: Solver iterations. Measured slip of a 1 kg cube pinched at 20 N over a 3 s
 #: lift-and-carry: 1.4 mm at 20 iterations, 0.25 mm at 50 and 100; 0.5 kg: 0.16 mm

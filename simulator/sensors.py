@@ -30,10 +30,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from architecture.interfaces.geometry import GRAVITY, quat_to_matrix  # quat_to_matrix re-exported
+from forethought.architecture.interfaces.geometry import (  # quat_to_matrix re-exported
+    GRAVITY,
+    quat_to_matrix,
+)
 
 if TYPE_CHECKING:
-    from simulator.scene_builder import ArmHandles, GripperHandles
+    from forethought.simulator.scene_builder import ArmHandles, GripperHandles
 
 GRAVITY_VECTOR = np.array([0.0, 0.0, -GRAVITY])  # m/s^2, world frame
 

@@ -18,13 +18,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from architecture.interfaces import GripperCommand, Push
-from simulator.arbitrator import ArmTarget, ControlArbitrator
+from forethought.architecture.interfaces import GripperCommand, Push
+from forethought.simulator.arbitrator import ArmTarget, ControlArbitrator
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
 
-    from simulator.physics import _Object
+    from forethought.simulator.physics import _Object
 
 
 @dataclass

@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     EmbodimentSpec,
     RobotCommand,
     RobotInterface,

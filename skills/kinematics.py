@@ -23,8 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from architecture.interfaces import ArmSpec, EmbodimentSpec, ModelSpec, Pose
-from architecture.interfaces.geometry import quat_to_matrix  # re-exported: tests import it here
+from forethought.architecture.interfaces import ArmSpec, EmbodimentSpec, ModelSpec, Pose
+from forethought.architecture.interfaces.geometry import (
+    quat_to_matrix,  # re-exported: tests import it here
+)
 
 
 def yaw_of(quat: Sequence[float]) -> float:

@@ -43,8 +43,8 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from skills.kinematics import ArmKinematics, rotation_error
-from skills.motion import bounce_shape, minimum_jerk_shape
+from forethought.skills.kinematics import ArmKinematics, rotation_error
+from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 
 _IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,

@@ -6,9 +6,9 @@ known skills and suggests the closest one.
 
 from __future__ import annotations
 
-from architecture.interfaces import SkillSpec
-from architecture.interfaces.errors import did_you_mean
-from skills.base import Skill
+from forethought.architecture.interfaces import SkillSpec
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.skills.base import Skill
 
 _REGISTRY: dict[str, type[Skill]] = {}
 
@@ -49,4 +49,4 @@ def specs() -> dict[str, SkillSpec]:
 
 def _load_builtin() -> None:
     # Importing the package registers the shipped skills (each module uses @register).
-    import skills.library  # noqa: F401
+    import forethought.skills.library  # noqa: F401

@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmState,
     EmbodimentSpec,
     GripperState,
@@ -44,7 +44,7 @@ from architecture.interfaces import (
     RobotState,
     SceneSpec,
 )
-from architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.errors import did_you_mean
 
 WristLoadFn = Callable[[float, Mapping[str, np.ndarray]], Sequence[float]]
 

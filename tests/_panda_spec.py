@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     ArmCommand,
     EmbodimentSpec,
     MarkerSpec,
@@ -122,7 +122,7 @@ def move_tip(
     arbitrator's rate limit; ``each`` is called after every period; then
     ``settle_time`` s (rounded up to whole periods; 0: none) of holding.
     """
-    from architecture.interfaces.geometry import max_joint_steps
+    from forethought.architecture.interfaces.geometry import max_joint_steps
 
     spec = world.embodiment
     limit = 0.9 * np.array(max_joint_steps(spec.arms[0], spec.controller))

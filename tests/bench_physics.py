@@ -17,8 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     ArmCommand,
     EmbodimentSpec,
     GripperCommand,
@@ -27,7 +27,7 @@ from architecture.interfaces import (
     RobotCommand,
     SceneSpec,
 )
-from simulator.physics import PhysicsWorld
+from forethought.simulator.physics import PhysicsWorld
 
 
 def _scene() -> SceneSpec:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmSpec,
     EmbodimentSpec,
     GripperSpec,
@@ -31,8 +31,8 @@ from architecture.interfaces import (
     RobotCommand,
     RobotState,
 )
-from architecture.interfaces.errors import CommandRejected
-from skills.testing import MockRobot
+from forethought.architecture.interfaces.errors import CommandRejected
+from forethought.skills.testing import MockRobot
 
 
 def toy_embodiment() -> EmbodimentSpec:
@@ -153,7 +153,7 @@ def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseExc
 
 
 def _main(argv: list[str]) -> int:
-    from simulator.node import serve_robot
+    from forethought.simulator.node import serve_robot
 
     p = argparse.ArgumentParser()
     p.add_argument("--listen", action="append", default=[])

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import EmbodimentSpec
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import EmbodimentSpec
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from architecture.interfaces import ParamSpec, SkillSpec
+from forethought.architecture.interfaces import ParamSpec, SkillSpec
 
 DATA = Path(__file__).parent / "data" / "tasks"
 

@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import EmbodimentSpec, MarkerSpec, ObjectSpec, Pose, SceneSpec
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
+    EmbodimentSpec,
+    MarkerSpec,
+    ObjectSpec,
+    Pose,
+    SceneSpec,
+)
 
 
 def panda() -> EmbodimentSpec:

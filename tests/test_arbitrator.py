@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from _panda_spec import panda_spec
 
-from architecture.interfaces import ArmCommand, GripperCommand, RobotCommand, SceneSpec
-from architecture.interfaces.errors import CommandRejected, RuntimeFault
-from architecture.interfaces.geometry import max_joint_steps
-from simulator.arbitrator import ControlArbitrator
+from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand, SceneSpec
+from forethought.architecture.interfaces.errors import CommandRejected, RuntimeFault
+from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.simulator.arbitrator import ControlArbitrator
 
 SPEC = panda_spec()
 ARM = SPEC.arms[0]
@@ -183,7 +183,7 @@ def test_a_rejected_command_changes_nothing(arb: ControlArbitrator) -> None:
 
 
 def test_world_rejects_before_advancing() -> None:
-    from simulator.physics import PhysicsWorld
+    from forethought.simulator.physics import PhysicsWorld
 
     with PhysicsWorld(SPEC, SceneSpec()) as world:
         world.step(None)

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     ArmCommand,
     EmbodimentSpec,
     GripperCommand,
@@ -25,9 +25,9 @@ from architecture.interfaces import (
     SkillResult,
     WorldInterface,
 )
-from simulator.physics import PhysicsWorld
-from world_model import BeliefWorld, Tolerances, collect_signals, compare, update_belief
-from world_model.belief import compose_pose, quat_multiply, relative_pose
+from forethought.simulator.physics import PhysicsWorld
+from forethought.world_model import BeliefWorld, Tolerances, collect_signals, compare, update_belief
+from forethought.world_model.belief import compose_pose, quat_multiply, relative_pose
 
 CUBE = ObjectSpec("cube", "box", (0.05, 0.05, 0.05), 0.1, 1.0, Pose((0.1, 0.0, 0.025)))
 SCENE = SceneSpec(objects=(CUBE,), markers=(MarkerSpec("goal", Pose((0.1, 0.25, 0.0))),))

@@ -11,9 +11,9 @@ from bus_support import assert_states_equal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from architecture.bus import check_name, codec, episode_events, make_config, robot_keys
-from architecture.bus.config import check_endpoint
-from architecture.interfaces import (
+from forethought.architecture.bus import check_name, codec, episode_events, make_config, robot_keys
+from forethought.architecture.bus.config import check_endpoint
+from forethought.architecture.interfaces import (
     ArmCommand,
     ArmState,
     GripperCommand,
@@ -23,7 +23,12 @@ from architecture.interfaces import (
     RobotCommand,
     RobotState,
 )
-from architecture.interfaces.errors import BusError, CommandRejected, InputError, RuntimeFault
+from forethought.architecture.interfaces.errors import (
+    BusError,
+    CommandRejected,
+    InputError,
+    RuntimeFault,
+)
 
 KEY = "forethought/robot/r/step"
 

@@ -17,10 +17,15 @@ from bus_support import (
     run_bounded,
 )
 
-from architecture.bus import Bus, RemoteRobot, episode_events, robot_keys
-from architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
-from architecture.interfaces.errors import BusError, CommandRejected, InputError, RuntimeFault
-from simulator.node import RobotNode, serve_robot
+from forethought.architecture.bus import Bus, RemoteRobot, episode_events, robot_keys
+from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
+from forethought.architecture.interfaces.errors import (
+    BusError,
+    CommandRejected,
+    InputError,
+    RuntimeFault,
+)
+from forethought.simulator.node import RobotNode, serve_robot
 
 BOUND = 5.0  # s, hang guard for calls that should return promptly
 

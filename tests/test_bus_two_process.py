@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 from bus_support import assert_states_equal, make_mock, run_bounded
 
-from architecture.bus import Bus, RemoteRobot
-from architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
-from architecture.interfaces.errors import BusError, CommandRejected
+from forethought.architecture.bus import Bus, RemoteRobot
+from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
+from forethought.architecture.interfaces.errors import BusError, CommandRejected
 
 HELPER = Path(__file__).with_name("bus_support.py")
 START_BOUND = 20.0  # s, for the child to import numpy/zenoh and come up (shared CI cores)

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from architecture.cli import main
-from architecture.compiler import compile_task
-from architecture.embodiment import load_embodiment
-from architecture.interfaces.errors import CompileError
-from architecture.taskformat import load_task
-from statemachines import task_path
+from forethought.architecture.cli import main
+from forethought.architecture.compiler import compile_task
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces.errors import CompileError
+from forethought.architecture.taskformat import load_task
+from forethought.statemachines import task_path
 
 PANDA = (Path(__file__).parents[1] / "architecture" / "embodiments" / "panda.toml").read_text()
 

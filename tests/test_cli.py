@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from architecture.cli import main
-from statemachines import task_path
+from forethought.architecture.cli import main
+from forethought.statemachines import task_path
 
 DATA = Path(__file__).parent / "data" / "tasks"
 
@@ -69,7 +69,7 @@ def test_broken_embodiment_file_names_file_and_key(tmp_path, capsys):
 
 
 def test_embodiments_lists_capabilities(capsys):
-    from architecture.embodiment import shipped_embodiments
+    from forethought.architecture.embodiment import shipped_embodiments
 
     assert main(["embodiments"]) == 0
     out = capsys.readouterr().out

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from architecture.interfaces import SensorNoise, Surprise
-from world_model.compare import (
+from forethought.architecture.interfaces import SensorNoise, Surprise
+from forethought.world_model.compare import (
     ModelFloors,
     Tolerances,
     compare,
@@ -201,7 +201,7 @@ def test_tolerance_formula() -> None:
 
 
 def test_from_embodiment_takes_the_assumed_noise() -> None:
-    from architecture.embodiment import load_embodiment
+    from forethought.architecture.embodiment import load_embodiment
 
     emb = load_embodiment("panda")
     tol = Tolerances.from_embodiment(emb, {"cube": 0.003}, k=3.0)

@@ -9,8 +9,8 @@ from __future__ import annotations
 import pytest
 from py_trees.common import Status
 
-from architecture.compiler import CompiledState, check, compile_task
-from architecture.interfaces import (
+from forethought.architecture.compiler import CompiledState, check, compile_task
+from forethought.architecture.interfaces import (
     ArmSpec,
     EmbodimentSpec,
     GripperSpec,
@@ -20,8 +20,8 @@ from architecture.interfaces import (
     SceneSpec,
     SkillSpec,
 )
-from architecture.interfaces.errors import CompileError, RuntimeFault
-from architecture.taskformat.model import Location, State, Task, Transition
+from forethought.architecture.interfaces.errors import CompileError, RuntimeFault
+from forethought.architecture.taskformat.model import Location, State, Task, Transition
 
 SPECS = {
     "reach": SkillSpec("reach", "", (ParamSpec("hand", "hand", default="primary"),),

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     Condition,
     EmbodimentSpec,
     GripperSpec,
@@ -18,7 +18,7 @@ from architecture.interfaces import (
     Pose,
     SceneSpec,
 )
-from world_model.conditions import (
+from forethought.world_model.conditions import (
     WorldView,
     evaluate,
     object_extents,
@@ -168,7 +168,7 @@ def test_view_from_signals(panda: EmbodimentSpec) -> None:
 
 
 def test_view_from_belief(panda: EmbodimentSpec) -> None:
-    from world_model.belief import BeliefWorld
+    from forethought.world_model.belief import BeliefWorld
 
     with BeliefWorld(panda, SCENE) as belief:
         belief.physics.step(None, 10)  # let contacts form

@@ -13,16 +13,16 @@ import pybullet
 import pybullet_data
 import pytest
 
-from architecture.configcheck import toml_key_lines
-from architecture.embodiment import (
+from forethought.architecture.configcheck import toml_key_lines
+from forethought.architecture.embodiment import (
     CONTINUOUS_DEFAULT_RANGE,
     embodiment_summary,
     load_embodiment,
     quaternion_from_rpy,
     shipped_embodiments,
 )
-from architecture.interfaces import ControllerSpec, EmbodimentSpec
-from architecture.interfaces.errors import EmbodimentError, InputError
+from forethought.architecture.interfaces import ControllerSpec, EmbodimentSpec
+from forethought.architecture.interfaces.errors import EmbodimentError, InputError
 
 PANDA_TOML = Path(__file__).resolve().parent.parent / "architecture" / "embodiments" / "panda.toml"
 PANDA_URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from architecture.compiler import compile_task
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.compiler import compile_task
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     ArmCommand,
     Condition,
     EmbodimentSpec,
@@ -30,10 +30,10 @@ from architecture.interfaces import (
     RobotState,
     SceneSpec,
 )
-from architecture.runner import Loaded, load_all, local_robot, run_episode
-from skills.kinematics import kinematics_for
-from skills.posture import grasp_rotation, solver_for
-from world_model import BeliefWorld, evaluate, view_from_signals
+from forethought.architecture.runner import Loaded, load_all, local_robot, run_episode
+from forethought.skills.kinematics import kinematics_for
+from forethought.skills.posture import grasp_rotation, solver_for
+from forethought.world_model import BeliefWorld, evaluate, view_from_signals
 
 ARMS = ("left", "right")
 CUBE = (0.1, 0.0, 0.025)  # m, as statemachines/pick_and_place.xml declares them
@@ -61,7 +61,7 @@ def periods(spec: EmbodimentSpec, seconds: float) -> int:
 
 @pytest.fixture
 def world(dual: EmbodimentSpec) -> Iterator[Any]:
-    from simulator.physics import PhysicsWorld
+    from forethought.simulator.physics import PhysicsWorld
 
     w = PhysicsWorld(dual, scene())
     yield w
@@ -133,7 +133,7 @@ def test_commanding_one_arm_leaves_the_other_untouched(dual: EmbodimentSpec,
                                                        moving: str) -> None:
     """One world moves an arm (joints and fingers); a second holds still: the other arm's
     state, wrist wrench and tactile readings are the same in both, period by period."""
-    from simulator.physics import PhysicsWorld
+    from forethought.simulator.physics import PhysicsWorld
 
     idle = other(moving)
     home = np.asarray(dual.arm(moving).home)
@@ -245,7 +245,7 @@ def _with_primary(loaded: Loaded, arm: str) -> Loaded:
 @pytest.mark.slow
 @pytest.mark.parametrize("primary", ARMS)
 def test_pick_and_place_on_either_arm_while_the_other_stays_home(tmp_path, primary: str) -> None:
-    from architecture.trace import read_trace
+    from forethought.architecture.trace import read_trace
 
     loaded = _with_primary(load_all("pick_and_place", "dual_panda", "nominal"), primary)
     idle = other(primary)

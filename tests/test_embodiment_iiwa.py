@@ -22,9 +22,9 @@ from lxml import etree
 from pybullet_utils.bullet_client import BulletClient
 from skills_support import random_q
 
-from architecture.cli import main
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.cli import main
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     ArmCommand,
     EmbodimentSpec,
     GripperCommand,
@@ -34,15 +34,15 @@ from architecture.interfaces import (
     RobotState,
     SceneSpec,
 )
-from architecture.interfaces.geometry import max_joint_steps
-from architecture.trace import read_trace
-from simulator.physics import PhysicsWorld
-from skills import registry
-from skills.base import SkillContext, run_skill
-from skills.kinematics import ArmKinematics, kinematics_for, quat_to_matrix
-from skills.motion import minimum_jerk_shape
-from skills.posture import grasp_rotation, solver_for
-from skills.testing import SceneWorld
+from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.architecture.trace import read_trace
+from forethought.simulator.physics import PhysicsWorld
+from forethought.skills import registry
+from forethought.skills.base import SkillContext, run_skill
+from forethought.skills.kinematics import ArmKinematics, kinematics_for, quat_to_matrix
+from forethought.skills.motion import minimum_jerk_shape
+from forethought.skills.posture import grasp_rotation, solver_for
+from forethought.skills.testing import SceneWorld
 
 URDF = Path(__file__).parents[1] / "architecture" / "embodiments" / "iiwa_wsg50.urdf"
 G = 9.81

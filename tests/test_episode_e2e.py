@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from architecture.cli import main
-from architecture.runner import load_all, local_robot, run_episode
-from architecture.trace import read_trace, strip_wall
+from forethought.architecture.cli import main
+from forethought.architecture.runner import load_all, local_robot, run_episode
+from forethought.architecture.trace import read_trace, strip_wall
 
 pytestmark = pytest.mark.slow
 
@@ -100,7 +100,7 @@ def test_predicted_failure_takes_the_alternative(tmp_path):
 
 def _start_sim(*extra: str) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "architecture.cli", "sim", "--task", "pick_and_place",
+        [sys.executable, "-m", "forethought", "sim", "--task", "pick_and_place",
          "--embodiment", "panda", "--listen", "tcp/127.0.0.1:0", *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
@@ -172,7 +172,7 @@ def _free_loopback_port() -> int:
 
 def test_an_outside_client_watches_a_run_live(tmp_path):
     """``run --listen`` lets a plain zenoh client (here: our Bus) watch events and telemetry."""
-    from architecture.bus import Bus
+    from forethought.architecture.bus import Bus
 
     endpoint = f"tcp/127.0.0.1:{_free_loopback_port()}"
     result: dict[str, int] = {}

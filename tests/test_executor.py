@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from architecture.compiler import compile_task
-from architecture.executor import Episode, EpisodeOptions
-from architecture.interfaces import Scenario
-from architecture.interfaces.errors import CommandRejected
-from architecture.taskformat import load_task
-from simulator.reality import build_reality
-from skills.kinematics import kinematics_for
-from world_model import BeliefWorld
+from forethought.architecture.compiler import compile_task
+from forethought.architecture.executor import Episode, EpisodeOptions
+from forethought.architecture.interfaces import Scenario
+from forethought.architecture.interfaces.errors import CommandRejected
+from forethought.architecture.taskformat import load_task
+from forethought.simulator.reality import build_reality
+from forethought.skills.kinematics import kinematics_for
+from forethought.world_model import BeliefWorld
 
 DATA = Path(__file__).parent / "data" / "episodes"
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from architecture.cli import main
-from architecture.embodiment import load_embodiment
-from architecture.trace import read_trace
+from forethought.architecture.cli import main
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.trace import read_trace
 
 PANDA = Path(__file__).parents[1] / "architecture" / "embodiments" / "panda.toml"
 

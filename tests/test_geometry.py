@@ -10,8 +10,8 @@ from _panda_spec import panda_spec
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from architecture.interfaces import ControllerSpec
-from architecture.interfaces.geometry import (
+from forethought.architecture.interfaces import ControllerSpec
+from forethought.architecture.interfaces.geometry import (
     max_joint_steps,
     object_half_extents,
     quat_to_matrix,

@@ -12,8 +12,8 @@ import pytest
 from pybullet_utils.bullet_client import BulletClient
 from skills_support import panda, random_q
 
-from architecture.interfaces import Pose
-from skills.kinematics import (
+from forethought.architecture.interfaces import Pose
+from forethought.skills.kinematics import (
     ArmKinematics,
     carried_mass,
     kinematics_for,

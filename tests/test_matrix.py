@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from architecture.compiler import compile_task
-from architecture.embodiment import load_embodiment, shipped_embodiments
-from architecture.taskformat import load_task
-from statemachines import shipped_tasks
+from forethought.architecture.compiler import compile_task
+from forethought.architecture.embodiment import load_embodiment, shipped_embodiments
+from forethought.architecture.taskformat import load_task
+from forethought.statemachines import shipped_tasks
 
 TASKS = sorted(shipped_tasks())
 EMBODIMENTS = sorted(shipped_embodiments())

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skills.motion import (
+from forethought.skills.motion import (
     JointTrajectory,
     bounce,
     bounce_shape,

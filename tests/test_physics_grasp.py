@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from _panda_spec import cube, move_tip, panda_spec, periods
 
-from architecture.interfaces import GripperCommand, RobotCommand, RobotState, SceneSpec
-from simulator.physics import PhysicsWorld
-from simulator.sensors import quat_to_matrix
+from forethought.architecture.interfaces import GripperCommand, RobotCommand, RobotState, SceneSpec
+from forethought.simulator.physics import PhysicsWorld
+from forethought.simulator.sensors import quat_to_matrix
 
 SPEC = panda_spec()
 G = 9.81

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from _panda_spec import HOME, basic_scene, cube, move_tip, panda_spec, periods, teleport_tip
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmCommand,
     GripperCommand,
     ObjectPerturbation,
@@ -22,10 +22,10 @@ from architecture.interfaces import (
     SceneSpec,
     SensorNoise,
 )
-from architecture.interfaces.errors import EmbodimentError, InputError
-from architecture.interfaces.geometry import max_joint_steps
-from simulator.physics import PhysicsWorld
-from simulator.reality import apply_scenario, build_reality
+from forethought.architecture.interfaces.errors import EmbodimentError, InputError
+from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.simulator.physics import PhysicsWorld
+from forethought.simulator.reality import apply_scenario, build_reality
 
 SPEC = panda_spec()
 G = 9.81

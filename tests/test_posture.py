@@ -8,10 +8,10 @@ import pinocchio as pin
 import pytest
 from skills_support import panda, random_q
 
-from skills.kinematics import kinematics_for
-from skills.library.common import clearance_bounds, path_clearance
-from skills.motion import JointTrajectory
-from skills.posture import grasp_rotation, solver_for, symbolic_frames
+from forethought.skills.kinematics import kinematics_for
+from forethought.skills.library.common import clearance_bounds, path_clearance
+from forethought.skills.motion import JointTrajectory
+from forethought.skills.posture import grasp_rotation, solver_for, symbolic_frames
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from architecture.interfaces import ObjectPerturbation, Scenario, SensorNoise
-from architecture.interfaces.errors import EmbodimentError
-from architecture.scenario import load_scenario, shipped_scenarios
+from forethought.architecture.interfaces import ObjectPerturbation, Scenario, SensorNoise
+from forethought.architecture.interfaces.errors import EmbodimentError
+from forethought.architecture.scenario import load_scenario, shipped_scenarios
 
 FULL = """format = 1
 name = "busy"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from conftest_taskformat import contract_specs
 
-from skills import registry
+from forethought.skills import registry
 
 
 def test_contract_copy_matches_the_registry():

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from skills_support import panda, pick_place_scene
 
-from architecture.interfaces import REQUIRED, RobotCommand, RobotState
-from architecture.interfaces.geometry import max_joint_steps
-from skills import registry
-from skills.base import SkillContext, run_skill
-from skills.kinematics import kinematics_for
-from skills.library.common import clearance_bounds
-from skills.testing import MockRobot, SceneWorld
+from forethought.architecture.interfaces import REQUIRED, RobotCommand, RobotState
+from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.skills import registry
+from forethought.skills.base import SkillContext, run_skill
+from forethought.skills.kinematics import kinematics_for
+from forethought.skills.library.common import clearance_bounds
+from forethought.skills.testing import MockRobot, SceneWorld
 
 G = 9.81
 

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from skills_support import panda, pick_place_scene
 
-from architecture.interfaces import ObjectBelief, SceneSpec
-from skills import registry
-from skills.base import SkillContext, run_skill
-from skills.kinematics import kinematics_for
-from skills.testing import SceneWorld
+from forethought.architecture.interfaces import ObjectBelief, SceneSpec
+from forethought.skills import registry
+from forethought.skills.base import SkillContext, run_skill
+from forethought.skills.kinematics import kinematics_for
+from forethought.skills.testing import SceneWorld
 
-physics = pytest.importorskip("simulator.physics")
+physics = pytest.importorskip("forethought.simulator.physics")
 
 G = 9.81
 

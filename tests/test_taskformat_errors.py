@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 from conftest_taskformat import DATA, contract_specs
 
-from architecture.interfaces import ParamSpec, SkillSpec
-from architecture.interfaces.errors import Diagnostic, TaskFormatError
-from architecture.taskformat import load_task, parse_task_bytes, validate_files
-from statemachines import task_path
+from forethought.architecture.interfaces import ParamSpec, SkillSpec
+from forethought.architecture.interfaces.errors import Diagnostic, TaskFormatError
+from forethought.architecture.taskformat import load_task, parse_task_bytes, validate_files
+from forethought.statemachines import task_path
 
 SPECS = contract_specs()
 PICK = task_path("pick_and_place").read_text(encoding="utf-8")

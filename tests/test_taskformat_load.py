@@ -10,11 +10,17 @@ import pytest
 from conftest_taskformat import DATA, contract_specs
 from lxml import etree
 
-from architecture.interfaces import Condition
-from architecture.interfaces.errors import TaskFormatError
-from architecture.taskformat import Location, Task, load_task, parse_task_bytes, validate_files
-from architecture.taskformat.checks import composite_outcomes
-from statemachines import schema_path, shipped_tasks, task_path
+from forethought.architecture.interfaces import Condition
+from forethought.architecture.interfaces.errors import TaskFormatError
+from forethought.architecture.taskformat import (
+    Location,
+    Task,
+    load_task,
+    parse_task_bytes,
+    validate_files,
+)
+from forethought.architecture.taskformat.checks import composite_outcomes
+from forethought.statemachines import schema_path, shipped_tasks, task_path
 
 SPECS = contract_specs()
 
@@ -184,11 +190,11 @@ def test_shapes_rpy_and_defaults():
 
 
 def test_specs_none_uses_the_skill_registry(monkeypatch: pytest.MonkeyPatch):
-    import skills.registry
+    import forethought.skills.registry
 
-    monkeypatch.setattr(skills.registry, "specs", contract_specs)
+    monkeypatch.setattr(forethought.skills.registry, "specs", contract_specs)
     assert load_task(task_path("pick_and_place")).name == "pick_and_place"
-    monkeypatch.setattr(skills.registry, "specs", dict)
+    monkeypatch.setattr(forethought.skills.registry, "specs", dict)
     with pytest.raises(TaskFormatError, match="no skills are registered"):
         load_task(task_path("pick_and_place"))
 

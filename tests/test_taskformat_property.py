@@ -19,13 +19,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
-from architecture.interfaces.errors import TaskFormatError
-from architecture.taskformat import Task, parse_task_bytes
-from architecture.taskformat.checks import state_outcomes
-from architecture.taskformat.model import State
-from architecture.taskformat.safe_xml import make_parser
-from architecture.taskformat.values import rpy_to_quaternion
-from statemachines import shipped_tasks, task_path
+from forethought.architecture.interfaces.errors import TaskFormatError
+from forethought.architecture.taskformat import Task, parse_task_bytes
+from forethought.architecture.taskformat.checks import state_outcomes
+from forethought.architecture.taskformat.model import State
+from forethought.architecture.taskformat.safe_xml import make_parser
+from forethought.architecture.taskformat.values import rpy_to_quaternion
+from forethought.statemachines import shipped_tasks, task_path
 
 SPECS = contract_specs()
 PICK = task_path("pick_and_place").read_bytes()
@@ -157,7 +157,7 @@ def test_mutations_of_pick_and_place_give_a_sound_task_or_located_errors(data: b
 
 
 def test_the_shipped_tasks_are_sound():
-    from architecture.taskformat import load_task
+    from forethought.architecture.taskformat import load_task
 
     for path in shipped_tasks().values():
         assert_sound(load_task(path, SPECS))

@@ -12,9 +12,15 @@ import pytest
 from conftest_taskformat import contract_specs
 from lxml import etree
 
-from architecture.interfaces.errors import TaskFormatError
-from architecture.taskformat import MAX_BYTES, MAX_DEPTH, load_task, parse_task_bytes, safe_xml
-from statemachines import task_path
+from forethought.architecture.interfaces.errors import TaskFormatError
+from forethought.architecture.taskformat import (
+    MAX_BYTES,
+    MAX_DEPTH,
+    load_task,
+    parse_task_bytes,
+    safe_xml,
+)
+from forethought.statemachines import task_path
 
 SPECS = contract_specs()
 SECRET = "S3CRET-7f1c9e-do-not-leak"

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from architecture.interfaces import Pose, Surprise
-from architecture.interfaces.errors import InputError
-from architecture.trace import (
+from forethought.architecture.interfaces import Pose, Surprise
+from forethought.architecture.interfaces.errors import InputError
+from forethought.architecture.trace import (
     EVENT_NAMES,
     TraceWriter,
     json_float,

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from architecture.embodiment import load_embodiment
-from architecture.interfaces import (
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.interfaces import (
     ArmState,
     EmbodimentSpec,
     GripperState,
@@ -22,8 +22,8 @@ from architecture.interfaces import (
     SceneSpec,
     Surprise,
 )
-from world_model.belief import BeliefWorld
-from world_model.update import (
+from forethought.world_model.belief import BeliefWorld
+from forethought.world_model.update import (
     GRAVITY,
     MIN_MASS,
     fuse_position,

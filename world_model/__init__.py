@@ -14,8 +14,8 @@ Importing this package does not import PyBullet: :class:`BeliefWorld` builds
 its :class:`~simulator.physics.PhysicsWorld` when it is constructed.
 """
 
-from world_model.belief import BeliefWorld, Prediction
-from world_model.compare import (
+from forethought.world_model.belief import BeliefWorld, Prediction
+from forethought.world_model.compare import (
     DEFAULT_SKILL_KINDS,
     ModelFloors,
     Tolerances,
@@ -24,15 +24,15 @@ from world_model.compare import (
     max_level,
     unknown_contacts,
 )
-from world_model.conditions import (
+from forethought.world_model.conditions import (
     WorldView,
     evaluate,
     object_extents,
     view_from_belief,
     view_from_signals,
 )
-from world_model.signals import collect_signals
-from world_model.update import (
+from forethought.world_model.signals import collect_signals
+from forethought.world_model.update import (
     fuse_position,
     grow_std,
     kalman_gain,

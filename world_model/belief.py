@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     EmbodimentSpec,
     MarkerSpec,
     ObjectBelief,
@@ -40,11 +40,11 @@ from architecture.interfaces import (
     SensorNoise,
     SkillResult,
 )
-from architecture.interfaces.errors import did_you_mean
-from world_model.signals import collect_signals
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.world_model.signals import collect_signals
 
 if TYPE_CHECKING:
-    from simulator.physics import PhysicsWorld
+    from forethought.simulator.physics import PhysicsWorld
 
 #: Joint differences (rad) below this are left alone by sync_robot, so a belief that
 #: already matches the robot (a nominal prediction) is not teleported for nothing.
@@ -164,7 +164,7 @@ class BeliefWorld:
                 f"BeliefWorld: position_std must be a finite value > 0 m, got {position_std!r}")
         if physics is None:
             # Imported here so that importing world_model (compare, conditions) needs no PyBullet.
-            from simulator.physics import PhysicsWorld
+            from forethought.simulator.physics import PhysicsWorld
 
             physics = PhysicsWorld(embodiment, scene, noise=SensorNoise(0.0, 0.0, 0.0))
         self.embodiment = embodiment

@@ -41,8 +41,8 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from architecture.interfaces import EmbodimentSpec, Surprise
-from world_model.signals import DURATION, OUTCOME, SKILL_PREFIX, split_channel
+from forethought.architecture.interfaces import EmbodimentSpec, Surprise
+from forethought.world_model.signals import DURATION, OUTCOME, SKILL_PREFIX, split_channel
 
 Kind = Literal["position", "tip", "force", "tactile", "width", "load", "duration"]
 

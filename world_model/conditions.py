@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     Condition,
     EmbodimentSpec,
     GripperSpec,
@@ -55,12 +55,12 @@ from architecture.interfaces import (
     SceneSpec,
     Vec3,
 )
-from architecture.interfaces.errors import did_you_mean
-from architecture.interfaces.geometry import object_half_extents
-from world_model.signals import channel
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import object_half_extents
+from forethought.world_model.signals import channel
 
 if TYPE_CHECKING:
-    from world_model.belief import BeliefWorld
+    from forethought.world_model.belief import BeliefWorld
 
 TABLE = "table"
 

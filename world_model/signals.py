@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import RobotInterface, SkillResult
+from forethought.architecture.interfaces import RobotInterface, SkillResult
 
 OUTCOME = "outcome"
 DURATION = "duration"

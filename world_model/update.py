@@ -54,12 +54,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from architecture.interfaces import Surprise
-from architecture.interfaces.geometry import GRAVITY  # m/s^2; tests import it from here
-from world_model.signals import OUTCOME, SKILL_PREFIX, channel
+from forethought.architecture.interfaces import Surprise
+from forethought.architecture.interfaces.geometry import GRAVITY  # m/s^2; tests import it from here
+from forethought.world_model.signals import OUTCOME, SKILL_PREFIX, channel
 
 if TYPE_CHECKING:
-    from world_model.belief import BeliefWorld
+    from forethought.world_model.belief import BeliefWorld
 
 #: Below this vision std (m) the gain computation would divide by ~0; a noise-free
 #: camera is treated as this precise.

@@ -19,9 +19,9 @@ The robot node that serves a robot is ``simulator.node.RobotNode``;
 docs/bus.md lists every key expression and payload.
 """
 
-from architecture.bus import codec
-from architecture.bus.config import LEASE, check_endpoint, make_config
-from architecture.bus.keys import (
+from forethought.architecture.bus import codec
+from forethought.architecture.bus.config import LEASE, check_endpoint, make_config
+from forethought.architecture.bus.keys import (
     ALL_EPISODE_EVENTS,
     ALL_ROBOTS_ALIVE,
     ALL_TELEMETRY,
@@ -31,8 +31,8 @@ from architecture.bus.keys import (
     episode_events,
     robot_keys,
 )
-from architecture.bus.remote import RemoteRobot
-from architecture.bus.session import (
+from forethought.architecture.bus.remote import RemoteRobot
+from forethought.architecture.bus.session import (
     Bus,
     LivelinessWatch,
     Publisher,

@@ -1,6 +1,6 @@
 """Step round-trip latency of the bus (a benchmark, not a test).
 
-Run ``python -m architecture.bus.bench [N]``. It drives a MockRobot (a
+Run ``python -m forethought.architecture.bus.bench [N]``. It drives a MockRobot (a
 7-joint arm with a parallel gripper, the Panda's shape) with ``step(None)``
 through a RemoteRobot and a RobotNode:
 
@@ -23,9 +23,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from architecture.bus.remote import RemoteRobot
-from architecture.bus.session import Bus
-from architecture.interfaces import ArmSpec, EmbodimentSpec, GripperSpec
+from forethought.architecture.bus.remote import RemoteRobot
+from forethought.architecture.bus.session import Bus
+from forethought.architecture.interfaces import ArmSpec, EmbodimentSpec, GripperSpec
 
 
 def _embodiment() -> EmbodimentSpec:
@@ -42,7 +42,7 @@ def _embodiment() -> EmbodimentSpec:
 
 
 def _mock() -> Any:
-    from skills.testing import MockRobot
+    from forethought.skills.testing import MockRobot
 
     return MockRobot(_embodiment())
 
@@ -69,14 +69,14 @@ def _time_steps(remote: RemoteRobot, n: int) -> dict[str, float]:
 
 
 def _in_process(n: int) -> dict[str, float]:
-    from simulator.node import RobotNode
+    from forethought.simulator.node import RobotNode
 
     with Bus() as bus, RobotNode(bus, _mock(), name="bench"):
         return _time_steps(RemoteRobot(bus, "bench"), n)
 
 
 def _loopback_tcp(n: int) -> dict[str, float]:
-    from simulator.node import RobotNode
+    from forethought.simulator.node import RobotNode
 
     with (
         Bus(listen=["tcp/127.0.0.1:0"]) as node_bus,
@@ -87,7 +87,8 @@ def _loopback_tcp(n: int) -> dict[str, float]:
 
 
 def _two_process(n: int) -> dict[str, float]:
-    child = subprocess.Popen([sys.executable, "-m", "architecture.bus.bench", "--serve"],
+    child = subprocess.Popen(
+        [sys.executable, "-m", "forethought.architecture.bus.bench", "--serve"],
                              stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout is not None
@@ -120,7 +121,7 @@ def measure_roundtrip(n: int = 500) -> dict[str, dict[str, float]]:
 
 
 def _serve() -> None:
-    from simulator.node import serve_robot
+    from forethought.simulator.node import serve_robot
 
     serve_robot(_mock(), listen=["tcp/127.0.0.1:0"], name="bench",
                 on_ready=lambda node: print(json.dumps(node.bus.locators()), flush=True))

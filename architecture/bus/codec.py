@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmCommand,
     ArmState,
     GripperCommand,
@@ -50,7 +50,7 @@ from architecture.interfaces import (
     RobotCommand,
     RobotState,
 )
-from architecture.interfaces.errors import (
+from forethought.architecture.interfaces.errors import (
     BusError,
     CommandRejected,
     InputError,

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import zenoh
 
-from architecture.interfaces.errors import InputError
+from forethought.architecture.interfaces.errors import InputError
 
 LEASE = 1.0  # s, transport lease: a silent peer is dropped after this long
 HANDSHAKE_TIMEOUT = 1.0  # s, open/accept of one transport (also bounds close)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from architecture.interfaces.errors import InputError
+from forethought.architecture.interfaces.errors import InputError
 
 PREFIX = "forethought"
 

@@ -16,11 +16,11 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-from architecture.bus import codec
-from architecture.bus.keys import robot_keys
-from architecture.bus.session import Bus
-from architecture.interfaces import ObjectObservation, RobotCommand, RobotState
-from architecture.interfaces.errors import BusError, CommandRejected, RuntimeFault
+from forethought.architecture.bus import codec
+from forethought.architecture.bus.keys import robot_keys
+from forethought.architecture.bus.session import Bus
+from forethought.architecture.interfaces import ObjectObservation, RobotCommand, RobotState
+from forethought.architecture.interfaces.errors import BusError, CommandRejected, RuntimeFault
 
 
 class RemoteRobot:

@@ -35,9 +35,9 @@ from typing import Any, Literal, TypeVar
 
 import zenoh
 
-from architecture.bus import codec
-from architecture.bus.config import LEASE, make_config
-from architecture.interfaces.errors import BusError
+from forethought.architecture.bus import codec
+from forethought.architecture.bus.config import LEASE, make_config
+from forethought.architecture.interfaces.errors import BusError
 
 log = logging.getLogger("forethought.bus")
 

@@ -21,9 +21,9 @@ Each group lives in its own submodule (``pose``, ``scene``, ``scenario``,
 import the names from this package, which re-exports them all.
 """
 
-from architecture.interfaces.condition import Condition, ConditionKind
-from architecture.interfaces.pose import IDENTITY_QUAT, Pose, Quat, Vec3
-from architecture.interfaces.robot import (
+from forethought.architecture.interfaces.condition import Condition, ConditionKind
+from forethought.architecture.interfaces.pose import IDENTITY_QUAT, Pose, Quat, Vec3
+from forethought.architecture.interfaces.robot import (
     ArmCommand,
     ArmState,
     GripperCommand,
@@ -33,7 +33,7 @@ from architecture.interfaces.robot import (
     RobotInterface,
     RobotState,
 )
-from architecture.interfaces.robot_spec import (
+from forethought.architecture.interfaces.robot_spec import (
     ArmSpec,
     ControllerSpec,
     EmbodimentSpec,
@@ -41,9 +41,14 @@ from architecture.interfaces.robot_spec import (
     ModelSpec,
     WorkcellSpec,
 )
-from architecture.interfaces.scenario import ObjectPerturbation, Push, Scenario, SensorNoise
-from architecture.interfaces.scene import MarkerSpec, ObjectSpec, SceneSpec, Shape
-from architecture.interfaces.skill import (
+from forethought.architecture.interfaces.scenario import (
+    ObjectPerturbation,
+    Push,
+    Scenario,
+    SensorNoise,
+)
+from forethought.architecture.interfaces.scene import MarkerSpec, ObjectSpec, SceneSpec, Shape
+from forethought.architecture.interfaces.skill import (
     REQUIRED,
     ParamSpec,
     ParamType,
@@ -51,8 +56,8 @@ from architecture.interfaces.skill import (
     SkillSpec,
     _Required,  # noqa: F401  (kept importable from here, as before the split)
 )
-from architecture.interfaces.surprise import Surprise
-from architecture.interfaces.world import ObjectBelief, WorldInterface
+from forethought.architecture.interfaces.surprise import Surprise
+from forethought.architecture.interfaces.world import ObjectBelief, WorldInterface
 
 __all__ = [
     "IDENTITY_QUAT",

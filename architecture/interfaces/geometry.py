@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from architecture.interfaces import ArmSpec, ControllerSpec
+    from forethought.architecture.interfaces import ArmSpec, ControllerSpec
 
 #: Magnitude of the gravitational acceleration, m/s^2; gravity points along world -z.
 GRAVITY = 9.81

@@ -7,7 +7,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from architecture.interfaces.pose import Pose
+from forethought.architecture.interfaces.pose import Pose
 
 
 @dataclass

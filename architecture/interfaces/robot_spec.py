@@ -10,8 +10,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
-from architecture.interfaces.pose import Pose, Vec3
-from architecture.interfaces.scenario import SensorNoise
+from forethought.architecture.interfaces.pose import Pose, Vec3
+from forethought.architecture.interfaces.scenario import SensorNoise
 
 
 @dataclass(frozen=True)

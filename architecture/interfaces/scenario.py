@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from architecture.interfaces.pose import Vec3
+from forethought.architecture.interfaces.pose import Vec3
 
 
 @dataclass(frozen=True)

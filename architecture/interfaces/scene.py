@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from architecture.interfaces.pose import Pose
+from forethought.architecture.interfaces.pose import Pose
 
 Shape = Literal["box", "cylinder", "sphere"]
 

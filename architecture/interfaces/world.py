@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from architecture.interfaces.pose import Pose
-from architecture.interfaces.scene import MarkerSpec, Shape
+from forethought.architecture.interfaces.pose import Pose
+from forethought.architecture.interfaces.scene import MarkerSpec, Shape
 
 
 @dataclass(frozen=True)

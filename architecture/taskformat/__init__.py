@@ -19,11 +19,17 @@ import importlib
 import os
 from collections.abc import Iterable, Mapping
 
-from architecture.interfaces import SkillSpec
-from architecture.interfaces.errors import Diagnostic, TaskFormatError
-from architecture.taskformat.loader import parse_task, read_task_bytes
-from architecture.taskformat.model import FORMAT_VERSION, Location, State, Task, Transition
-from architecture.taskformat.safe_xml import MAX_BYTES, MAX_DEPTH
+from forethought.architecture.interfaces import SkillSpec
+from forethought.architecture.interfaces.errors import Diagnostic, TaskFormatError
+from forethought.architecture.taskformat.loader import parse_task, read_task_bytes
+from forethought.architecture.taskformat.model import (
+    FORMAT_VERSION,
+    Location,
+    State,
+    Task,
+    Transition,
+)
+from forethought.architecture.taskformat.safe_xml import MAX_BYTES, MAX_DEPTH
 
 __all__ = [
     "FORMAT_VERSION",
@@ -46,7 +52,7 @@ PathLike = str | os.PathLike[str]
 def _registered_specs() -> dict[str, SkillSpec]:
     # Imported on use: the task format needs the skills only when the caller asks
     # for the registered ones (and type-checks without them).
-    registry = importlib.import_module("skills.registry")
+    registry = importlib.import_module("forethought.skills.registry")
     specs: dict[str, SkillSpec] = registry.specs()
     return specs
 

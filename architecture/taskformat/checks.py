@@ -16,11 +16,11 @@ import difflib
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from architecture.interfaces import SkillSpec
-from architecture.interfaces.errors import did_you_mean
-from architecture.taskformat.model import Location, State
-from architecture.taskformat.safe_xml import Reporter
-from architecture.taskformat.values import NAME_RE
+from forethought.architecture.interfaces import SkillSpec
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.taskformat.model import Location, State
+from forethought.architecture.taskformat.safe_xml import Reporter
+from forethought.architecture.taskformat.values import NAME_RE
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from architecture.interfaces import Condition
-from architecture.interfaces.errors import did_you_mean
-from architecture.taskformat.safe_xml import Reporter, SafeDocument
-from architecture.taskformat.values import Names, parse_number, short
+from forethought.architecture.interfaces import Condition
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.taskformat.safe_xml import Reporter, SafeDocument
+from forethought.architecture.taskformat.values import Names, parse_number, short
 
 DEFAULT_HAND = "primary"
 DEFAULT_TOLERANCE = 0.03  # m, for <at>

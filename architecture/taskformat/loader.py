@@ -25,15 +25,26 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from architecture.interfaces import REQUIRED, ParamSpec, SkillSpec
-from architecture.interfaces.errors import Diagnostic, TaskFormatError, did_you_mean
-from architecture.taskformat import schema
-from architecture.taskformat.checks import Machine, check_task_machines
-from architecture.taskformat.conditions import ConditionParser, child_elements
-from architecture.taskformat.model import FORMAT_VERSION, Location, State, Task, Transition
-from architecture.taskformat.safe_xml import MAX_BYTES, Reporter, SafeDocument, parse_safe
-from architecture.taskformat.scene import FAILED, Reader, SceneReader
-from architecture.taskformat.values import (
+from forethought.architecture.interfaces import REQUIRED, ParamSpec, SkillSpec
+from forethought.architecture.interfaces.errors import Diagnostic, TaskFormatError, did_you_mean
+from forethought.architecture.taskformat import schema
+from forethought.architecture.taskformat.checks import Machine, check_task_machines
+from forethought.architecture.taskformat.conditions import ConditionParser, child_elements
+from forethought.architecture.taskformat.model import (
+    FORMAT_VERSION,
+    Location,
+    State,
+    Task,
+    Transition,
+)
+from forethought.architecture.taskformat.safe_xml import (
+    MAX_BYTES,
+    Reporter,
+    SafeDocument,
+    parse_safe,
+)
+from forethought.architecture.taskformat.scene import FAILED, Reader, SceneReader
+from forethought.architecture.taskformat.values import (
     Names,
     parse_bool,
     parse_integer,

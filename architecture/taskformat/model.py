@@ -10,7 +10,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from architecture.interfaces import Condition, SceneSpec
+from forethought.architecture.interfaces import Condition, SceneSpec
 
 FORMAT_VERSION = "1"
 

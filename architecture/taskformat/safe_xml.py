@@ -28,8 +28,8 @@ from typing import Any
 
 from lxml import etree
 
-from architecture.interfaces.errors import Diagnostic, TaskFormatError
-from architecture.taskformat.model import Location
+from forethought.architecture.interfaces.errors import Diagnostic, TaskFormatError
+from forethought.architecture.taskformat.model import Location
 
 MAX_BYTES = 1 << 20  # 1 MiB: the shipped tasks are a few kB
 MAX_DEPTH = 32  # element nesting; conditions and composites nest a few levels at most

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from architecture.interfaces import MarkerSpec, ObjectSpec, Pose, SceneSpec
-from architecture.interfaces.errors import did_you_mean
-from architecture.taskformat.conditions import TABLE, child_elements
-from architecture.taskformat.safe_xml import Reporter, SafeDocument
-from architecture.taskformat.values import (
+from forethought.architecture.interfaces import MarkerSpec, ObjectSpec, Pose, SceneSpec
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.taskformat.conditions import TABLE, child_elements
+from forethought.architecture.taskformat.safe_xml import Reporter, SafeDocument
+from forethought.architecture.taskformat.values import (
     NAME_RE,
     Names,
     parse_number,

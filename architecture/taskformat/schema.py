@@ -17,10 +17,10 @@ from typing import Any
 
 from lxml import etree
 
-from architecture.interfaces.errors import did_you_mean
-from architecture.taskformat.model import Location
-from architecture.taskformat.safe_xml import Reporter, SafeDocument, make_parser
-from architecture.taskformat.values import short
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.taskformat.model import Location
+from forethought.architecture.taskformat.safe_xml import Reporter, SafeDocument, make_parser
+from forethought.architecture.taskformat.values import short
 
 XS = "{http://www.w3.org/2001/XMLSchema}"
 
@@ -58,7 +58,7 @@ class Schema:
 @functools.lru_cache(maxsize=1)
 def load_schema() -> Schema:
     """The shipped ``statemachines/task.xsd``, parsed with the safe parser, compiled once."""
-    from statemachines import schema_path
+    from forethought.statemachines import schema_path
 
     tree = etree.parse(str(schema_path()), make_parser())
     xsd = etree.XMLSchema(tree)

@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 
-from architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.errors import did_you_mean
 
 NUMBER_RE = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 INTEGER_RE = re.compile(r"[+-]?[0-9]+")

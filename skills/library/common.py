@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import (
+from forethought.architecture.interfaces import (
     ArmCommand,
     GripperSpec,
     ObjectBelief,
@@ -22,12 +22,12 @@ from architecture.interfaces import (
     SkillSpec,
     WorldInterface,
 )
-from architecture.interfaces.errors import did_you_mean
-from architecture.interfaces.geometry import max_joint_steps
-from skills.base import Done, Skill, SkillContext
-from skills.kinematics import ArmKinematics, kinematics_for, rotation_error, yaw_of
-from skills.motion import JointTrajectory, cartesian_minimum_jerk, minimum_duration
-from skills.posture import solver_for
+from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.skills.base import Done, Skill, SkillContext
+from forethought.skills.kinematics import ArmKinematics, kinematics_for, rotation_error, yaw_of
+from forethought.skills.motion import JointTrajectory, cartesian_minimum_jerk, minimum_duration
+from forethought.skills.posture import solver_for
 
 #: Fraction of a joint's velocity limit a planned movement may use at its peak.
 SPEED_FRACTION = 0.8

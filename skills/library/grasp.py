@@ -24,10 +24,16 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import GripperCommand, ParamSpec, RobotCommand, RobotState, SkillSpec
-from skills.base import Done, Skill
-from skills.library.common import HAND_PARAM, gripper_of, param, tactile
-from skills.registry import register
+from forethought.architecture.interfaces import (
+    GripperCommand,
+    ParamSpec,
+    RobotCommand,
+    RobotState,
+    SkillSpec,
+)
+from forethought.skills.base import Done, Skill
+from forethought.skills.library.common import HAND_PARAM, gripper_of, param, tactile
+from forethought.skills.registry import register
 
 #: Finger force (N) while closing, before contact.
 CLOSING_FORCE = 5.0

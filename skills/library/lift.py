@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import ParamSpec, RobotState, SkillSpec
-from architecture.interfaces.geometry import GRAVITY
-from skills.library.common import HAND_PARAM, VerticalMove, param
-from skills.registry import register
+from forethought.architecture.interfaces import ParamSpec, RobotState, SkillSpec
+from forethought.architecture.interfaces.geometry import GRAVITY
+from forethought.skills.library.common import HAND_PARAM, VerticalMove, param
+from forethought.skills.registry import register
 
 #: Time (s) the arm holds still before lifting, for the grip to settle.
 PRE_HOLD = 0.2

@@ -30,10 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import ParamSpec, RobotCommand, RobotState, SkillSpec
-from architecture.interfaces.geometry import GRAVITY, object_half_extents
-from skills.base import Done, Skill
-from skills.library.common import (
+from forethought.architecture.interfaces import ParamSpec, RobotCommand, RobotState, SkillSpec
+from forethought.architecture.interfaces.geometry import GRAVITY, object_half_extents
+from forethought.skills.base import Done, Skill
+from forethought.skills.library.common import (
     HAND_PARAM,
     TABLE_MARGIN,
     CartesianLine,
@@ -49,8 +49,8 @@ from skills.library.common import (
     tip_error,
     wrist_force,
 )
-from skills.posture import grasp_rotation
-from skills.registry import register
+from forethought.skills.posture import grasp_rotation
+from forethought.skills.registry import register
 
 #: Tip speed (m/s) of the approach to the start of lowering (its duration is at least 0.5 s).
 APPROACH_SPEED = 0.15

@@ -38,9 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import ParamSpec, RobotCommand, RobotState, SkillSpec
-from skills.base import Done, Skill
-from skills.library.common import (
+from forethought.architecture.interfaces import ParamSpec, RobotCommand, RobotState, SkillSpec
+from forethought.skills.base import Done, Skill
+from forethought.skills.library.common import (
     HAND_PARAM,
     JointMotion,
     MotionPlan,
@@ -53,8 +53,8 @@ from skills.library.common import (
     vec3,
     wrist_force,
 )
-from skills.posture import grasp_rotation
-from skills.registry import register
+from forethought.skills.posture import grasp_rotation
+from forethought.skills.registry import register
 
 #: Longest time (s) the final posture is held waiting for the tip to settle.
 SETTLE_TIME = 0.5

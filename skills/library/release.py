@@ -14,10 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from architecture.interfaces import GripperCommand, ParamSpec, RobotCommand, RobotState, SkillSpec
-from skills.base import Done, Skill
-from skills.library.common import HAND_PARAM, NO_CONTACT, gripper_of, param, tactile
-from skills.registry import register
+from forethought.architecture.interfaces import (
+    GripperCommand,
+    ParamSpec,
+    RobotCommand,
+    RobotState,
+    SkillSpec,
+)
+from forethought.skills.base import Done, Skill
+from forethought.skills.library.common import HAND_PARAM, NO_CONTACT, gripper_of, param, tactile
+from forethought.skills.registry import register
 
 #: Width (m) short of the commanded width that counts as open.
 WIDTH_TOLERANCE = 0.005

@@ -8,9 +8,9 @@ to 0.5 s of settling), else failure giving the error.
 
 from __future__ import annotations
 
-from architecture.interfaces import ParamSpec, RobotState, SkillSpec
-from skills.library.common import HAND_PARAM, VerticalMove, param
-from skills.registry import register
+from forethought.architecture.interfaces import ParamSpec, RobotState, SkillSpec
+from forethought.skills.library.common import HAND_PARAM, VerticalMove, param
+from forethought.skills.registry import register
 
 
 @register

@@ -1,0 +1,5 @@
+"""``python -m forethought``: the command line."""
+
+from forethought.architecture.cli import main
+
+raise SystemExit(main())
