@@ -37,7 +37,7 @@ from forethought.architecture.interfaces.errors import (
     RuntimeFault,
     did_you_mean,
 )
-from forethought.architecture.taskformat.model import State, Task, Transition
+from forethought.architecture.taskformat.model import Location, State, Task, Transition
 
 Outcomes = dict[str, str]
 
@@ -374,7 +374,7 @@ def check(
             continue
         loc = state.loc
 
-        def bad(msg: str, loc=loc) -> None:
+        def bad(msg: str, loc: Location = loc) -> None:
             problems.append(Diagnostic(loc.file, loc.line, loc.col, msg))
 
         impl = embodiment.skills.get(state.skill)

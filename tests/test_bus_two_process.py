@@ -32,8 +32,10 @@ GONE_BOUND = 10.0  # s, hang guard: a lost node is reported in about a second (l
 
 
 def _read_lines(stream, lines: queue.Queue[str]) -> None:
-    for line in stream:
-        lines.put(line)
+    # The reader owns stdout and closes it when the process ends (no unclosed file).
+    with stream:
+        for line in stream:
+            lines.put(line)
 
 
 @contextmanager
@@ -43,7 +45,8 @@ def node_process(*args: str) -> Iterator[tuple[subprocess.Popen[str], str, queue
         [sys.executable, str(HELPER), "--listen", "tcp/127.0.0.1:0", "--name", "remote", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=HELPER.parent)
     lines: queue.Queue[str] = queue.Queue()
-    threading.Thread(target=_read_lines, args=(proc.stdout, lines), daemon=True).start()
+    reader = threading.Thread(target=_read_lines, args=(proc.stdout, lines), daemon=True)
+    reader.start()
     try:
         try:
             first = lines.get(timeout=START_BOUND)
@@ -57,6 +60,7 @@ def node_process(*args: str) -> Iterator[tuple[subprocess.Popen[str], str, queue
         if proc.poll() is None:
             proc.kill()
         proc.wait(timeout=10)
+        reader.join(timeout=10)
         if proc.stderr is not None:
             proc.stderr.close()
 

@@ -66,7 +66,49 @@ class CompileError(InputError):
 
 
 class RuntimeFault(ForethoughtError, RuntimeError):
-    """Something failed while an episode ran: a timeout, a rejected command, a lost robot."""
+    """Something failed while an episode ran: a timeout, a rejected command, a lost robot.
+
+    Where it happened is kept as attributes, not as a prefix of the message:
+    ``path`` is the tree path of the state (``"pick/grasp"``), ``state`` its id,
+    ``skill`` the skill (implementation) that ran, ``cause`` the underlying
+    exception if there was one. ``str()`` puts the place first.
+    """
+
+    def __init__(self, message: str, *, path: str | None = None, state: str | None = None,
+                 skill: str | None = None, cause: BaseException | None = None) -> None:
+        self.message = message
+        self.path = path
+        self.state = state if state is not None else (path.rsplit("/", 1)[-1] if path else None)
+        self.skill = skill
+        self.cause = cause
+        super().__init__(message)
+
+    def located(self, *, path: str | None = None, state: str | None = None,
+                skill: str | None = None) -> RuntimeFault:
+        """Fill in the place where it is not known yet (the innermost place wins); returns self."""
+        if self.path is None and path is not None:
+            self.path = path
+            if self.state is None:
+                self.state = path.rsplit("/", 1)[-1]
+        if self.state is None:
+            self.state = state
+        if self.skill is None:
+            self.skill = skill
+        return self
+
+    def where(self) -> str:
+        """``"tree/path (skill)"``, the place as messages print it; ``""`` when unknown."""
+        if self.path and self.skill:
+            return f"{self.path} ({self.skill})"
+        return self.path or (f"({self.skill})" if self.skill else "")
+
+    def __str__(self) -> str:
+        where = self.where()
+        return f"{where}: {self.message}" if where else self.message
+
+
+class SkillError(RuntimeFault):
+    """A skill broke its contract: an undeclared outcome or signal, a bad command, a crash."""
 
 
 class CommandRejected(RuntimeFault):

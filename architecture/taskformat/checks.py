@@ -83,18 +83,8 @@ def _machines(machine: Machine) -> list[Machine]:
 
 def _check_machine(m: Machine, specs: Mapping[str, SkillSpec], where: dict[str, list[str]],
                    reporter: Reporter) -> None:
-    by_id: dict[str, State] = {}
-    for s in m.states:
-        if not s.id:
-            continue  # a missing id is reported by the schema
-        first = by_id.get(s.id)
-        if first is not None:
-            reporter.add(s.loc, f"duplicate state id '{s.id}' (first defined at line "
-                         f"{first.loc.line}); ids must be unique within {m.label}: rename one")
-        else:
-            by_id[s.id] = s
+    by_id = _unique_states(m, reporter)
     ids = tuple(by_id)
-
     initial_ok = m.initial is not None and m.initial in by_id
     if m.initial is not None and not initial_ok:
         reporter.add(m.loc, f"initial state '{m.initial}' of {m.label} is not defined"
@@ -108,7 +98,27 @@ def _check_machine(m: Machine, specs: Mapping[str, SkillSpec], where: dict[str, 
         if s.kind == "final":
             continue
         _check_transitions(m, s, specs, by_id, where, reporter, edges, open_states)
+    _check_paths(m, by_id, edges, open_states, initial_ok, reporter)
 
+
+def _unique_states(m: Machine, reporter: Reporter) -> dict[str, State]:
+    """Id -> state of ``m``; a repeated id is reported and the first one kept."""
+    by_id: dict[str, State] = {}
+    for s in m.states:
+        if not s.id:
+            continue  # a missing id is reported by the schema
+        first = by_id.get(s.id)
+        if first is not None:
+            reporter.add(s.loc, f"duplicate state id '{s.id}' (first defined at line "
+                         f"{first.loc.line}); ids must be unique within {m.label}: rename one")
+        else:
+            by_id[s.id] = s
+    return by_id
+
+
+def _check_paths(m: Machine, by_id: Mapping[str, State], edges: Mapping[str, list[str]],
+                 open_states: set[str], initial_ok: bool, reporter: Reporter) -> None:
+    """Every state reachable from the initial one, and every state able to reach a final one."""
     finals = [i for i, s in by_id.items() if s.kind == "final"]
     if not finals:
         reporter.add(m.loc, f"{m.label} has no final state, so it can never end; add "
@@ -125,7 +135,7 @@ def _check_machine(m: Machine, specs: Mapping[str, SkillSpec], where: dict[str, 
                              "or remove it")
     if not finals:
         return
-    reverse: dict[str, list[str]] = {i: [] for i in ids}
+    reverse: dict[str, list[str]] = {i: [] for i in by_id}
     for src, targets in edges.items():
         for t in targets:
             reverse[t].append(src)
