@@ -80,7 +80,7 @@ class _Binding:
 
     def rt(self, path: str) -> StateRuntime:
         if self.runtime is None:
-            raise RuntimeFault(f"{path}: the tree is not bound to a runtime (call bind() first)")
+            raise RuntimeFault("the tree is not bound to a runtime (call bind() first)", path=path)
         return self.runtime
 
 
@@ -185,7 +185,7 @@ class StateMachine(py_trees.composites.Composite):
             return
         outcome = self.binding.outcomes.get(child_path)
         if outcome is None:
-            raise RuntimeFault(f"{child_path}: the state finished without an outcome")
+            raise RuntimeFault("the state finished without an outcome", path=child_path)
         if isinstance(node, Final):
             # The final state is left with no successor; the machine itself is left by
             # its parent's transition (or, for the task, by the end of the episode).
@@ -196,7 +196,7 @@ class StateMachine(py_trees.composites.Composite):
             return
         target = transitions.get(outcome)
         if target is None:
-            raise RuntimeFault(f"{child_path}: no transition for outcome '{outcome}'")
+            raise RuntimeFault(f"no transition for outcome '{outcome}'", path=child_path)
         self.binding.rt(child_path).exit(child_path, outcome, target)
         node.stop(Status.INVALID)
         self.current_id = target

@@ -12,15 +12,22 @@ For every action state the tree's leaves call this runtime:
   (surprises, seed 003 fig. 3.1) and update the belief.
 
 Everything is written to the trace and published on the bus as it happens.
-A fault (lost robot, rejected command, budget exceeded) ends the episode with
-a recorded ``fault``; the trace keeps everything up to that point.
+A fault (lost robot, rejected command, budget exceeded, a skill that breaks)
+ends the episode with a recorded ``fault``; the trace keeps everything up to
+that point. Whatever escapes a state is located there as a
+:class:`~architecture.interfaces.errors.RuntimeFault` (its ``path``, ``state``,
+``skill`` and ``cause``): ``EpisodeResult.error`` is that fault, and the
+``episode_end`` event records it as ``fault`` (one line,
+:meth:`~architecture.interfaces.errors.RuntimeFault.describe`) and, only when
+there is one, as ``fault_type``, ``fault_path``, ``fault_state``,
+``fault_skill`` and ``fault_cause``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,7 +36,7 @@ from py_trees.common import Status
 
 from forethought.architecture.compiler import CompiledState, CompiledTask
 from forethought.architecture.interfaces import RobotInterface, SkillResult, Surprise
-from forethought.architecture.interfaces.errors import RuntimeFault
+from forethought.architecture.interfaces.errors import ForethoughtError, RuntimeFault, SkillError
 from forethought.skills import registry
 from forethought.skills.base import Skill, SkillContext, SkillRunner, run_skill
 from forethought.world_model import (
@@ -79,8 +86,9 @@ class EpisodeResult:
     wall_time: float
     states: list[StateReport] = field(default_factory=list)
     conditions: dict[str, bool] = field(default_factory=dict)
-    fault: str | None = None
+    fault: str | None = None  # the fault in one line (RuntimeFault.describe)
     timings: dict[str, float] = field(default_factory=dict)
+    error: RuntimeFault | None = None  # the fault itself: its path, state, skill and cause
 
     @property
     def surprises(self) -> list[Surprise]:
@@ -116,7 +124,8 @@ class Episode:
         self._t_start = 0.0
         self._last_time = 0.0
         self._wall_start = 0.0
-        self._path = ""
+        self._path = ""  # the state entered last, and its skill: where a fault is located
+        self._implementation: str | None = None
         self._pred: Prediction | None = None
         self._runner: SkillRunner | None = None
         self._result: SkillResult | None = None
@@ -141,13 +150,13 @@ class Episode:
         )
         return cls(dict(cs.state.params), ctx)
 
-    def _clock(self, sim_time: float, path: str) -> None:
+    def _clock(self, sim_time: float, path: str, skill: str | None = None) -> None:
         """Record the robot's time, enforce the episode budget, pace in real-time mode."""
         self._last_time = sim_time
         if sim_time - self._t_start > self.options.max_sim_time:
             raise RuntimeFault(
-                f"{path}: episode exceeded its budget of {self.options.max_sim_time:.0f} s "
-                "of simulated time"
+                f"episode exceeded its budget of {self.options.max_sim_time:.0f} s "
+                "of simulated time", path=path, skill=skill
             )
         if self.options.real_time:
             # Pace the robot's clock to the wall clock (for a real robot, or to watch).
@@ -155,15 +164,34 @@ class Episode:
             if ahead > 0:
                 time.sleep(ahead)
 
+    @contextlib.contextmanager
+    def _skill_code(self, cs: CompiledState) -> Iterator[None]:
+        """Locate what escapes a run of ``cs``'s skill at its state and skill.
+
+        A fault is located in place; another error of ours (a :class:`BusError`:
+        the robot's, not the skill's) is wrapped in a :class:`RuntimeFault`; any
+        other exception is the skill's own, wrapped in a :class:`SkillError`.
+        """
+        try:
+            yield
+        except RuntimeFault as err:
+            err.located(path=cs.path, skill=cs.implementation)
+            raise
+        except ForethoughtError as err:
+            raise RuntimeFault.wrap(err, path=cs.path, skill=cs.implementation) from err
+        except Exception as err:
+            raise SkillError.wrap(err, path=cs.path, skill=cs.implementation) from err
+
     # ---------------------------------------------------------------- runtime
 
     def enter(self, path: str, kind: str, cs: CompiledState | None) -> None:
         self._entries += 1
         self._path = path
+        self._implementation = cs.implementation if cs is not None else None
         if self._entries > self.options.max_state_entries:
             raise RuntimeFault(
-                f"{path}: more than {self.options.max_state_entries} states entered; "
-                "does the task loop without progress?"
+                f"more than {self.options.max_state_entries} states entered; "
+                "does the task loop without progress?", path=path
             )
         state = self.robot.read_state()
         self._clock(state.time, path)
@@ -179,9 +207,10 @@ class Episode:
         if not self.options.predict:
             return
         t0 = time.perf_counter()
-        skill = self._skill(cs)
         arm = cs.arm or self._arms[0]
-        pred = self.belief.predict(lambda robot: run_skill(skill, robot), arms=[arm])
+        with self._skill_code(cs):
+            skill = self._skill(cs)
+            pred = self.belief.predict(lambda robot: run_skill(skill, robot), arms=[arm])
         wall = time.perf_counter() - t0
         self.timings["predict"] += wall
         self._pred = pred
@@ -206,26 +235,29 @@ class Episode:
             and cs.state.transition(pred.result.outcome) is not None
         )
         if not self._skip:
-            self._runner = SkillRunner(self._skill(cs), self.robot)
+            with self._skill_code(cs):
+                self._runner = SkillRunner(self._skill(cs), self.robot)
 
     def act_tick(self, cs: CompiledState) -> bool:
         if self._skip:
             return True
         assert self._runner is not None
         t0 = time.perf_counter()
-        result = self._runner.tick()
+        with self._skill_code(cs):
+            result = self._runner.tick()
         self.timings["act"] += time.perf_counter() - t0
         if result is None:
             state = self._runner.state
             if state is not None:
-                self._clock(state.time, f"{cs.path} ({cs.implementation})")
+                self._clock(state.time, cs.path, cs.implementation)
             return False
         self._result = result
         return True
 
     def act_halt(self, cs: CompiledState) -> None:
         if self._runner is not None and self._runner.result is None:
-            self._runner.halt()
+            with self._skill_code(cs):
+                self._runner.halt()
 
     def perceive(self, cs: CompiledState) -> str:
         t0 = time.perf_counter()
@@ -276,9 +308,10 @@ class Episode:
         self._t_start = self._last_time = self.robot.read_state().time
         self.compiled.bind(self)
         root = self.compiled.root
-        fault: str | None = None
+        error: RuntimeFault | None = None
         ticks = 0
         conditions: dict[str, bool] = {}
+        self._path = START  # until the first state is entered
         try:
             self._first_look()
             while True:
@@ -289,21 +322,23 @@ class Episode:
             self._last_time = self.robot.read_state().time
             conditions = self._final_conditions()
         except Exception as err:  # every fault ends the episode with a record of it
-            where = f"{self._path}: " if self._path and not str(err).startswith(self._path) \
-                else ""
-            fault = f"{where}{type(err).__name__}: {err}"
+            # Located at the state entered last, unless it already names its own.
+            error = RuntimeFault.wrap(err, path=self._path, skill=self._implementation)
             # Halt a running skill (its last command), unless the robot is gone.
             with contextlib.suppress(Exception):
                 root.stop(Status.INVALID)
         outcome = self.compiled.outcome()
         sim_time = self._last_time - self._t_start
+        fault = error.describe() if error is not None else None
         success = fault is None and outcome == "success" and all(conditions.values())
         wall = time.perf_counter() - wall0
         timings = dict(self.timings, ticks=float(ticks), wall=wall)
+        # The fault's attributes only when there is one: nominal traces stay as they were.
         self.sink("episode_end", success=success, outcome=outcome, sim_time=sim_time,
-                  fault=fault, conditions=conditions, wall_time=wall)
+                  fault=fault, conditions=conditions, wall_time=wall,
+                  **(fault_fields(error) if error is not None else {}))
         return EpisodeResult(success, outcome, sim_time, wall, self.reports, conditions, fault,
-                             timings)
+                             timings, error)
 
     def _first_look(self) -> None:
         """Perceive the scene once before the first state: the task's scene is only a prior.
@@ -337,3 +372,14 @@ class Episode:
         if task.failure is not None:
             result["not failure"] = not evaluate(task.failure, view)
         return result
+
+
+def fault_fields(error: RuntimeFault) -> dict[str, str | None]:
+    """What ``episode_end`` records of a fault besides its line: type, place and cause."""
+    return {
+        "fault_type": type(error).__name__,
+        "fault_path": error.path,
+        "fault_state": error.state,
+        "fault_skill": error.skill,
+        "fault_cause": type(error.cause).__name__ if error.cause is not None else None,
+    }

@@ -151,8 +151,34 @@ def test_composite_outcome_drives_parent_transition():
 def test_missing_transition_is_a_runtime_fault_with_path():
     t = task([action("a", "reach", 3, success="done"), final("done", "success")])
     ct = compile_task(t, emb(), SPECS)
-    with pytest.raises(RuntimeFault, match=r"^a: no transition for outcome 'failure'"):
+    with pytest.raises(RuntimeFault, match=r"^a: no transition for outcome 'failure'$") as err:
         run(ct, Scripted({"a": ["failure"]}))
+    assert (err.value.path, err.value.state, err.value.skill) == ("a", "a", None)
+    assert err.value.message == "no transition for outcome 'failure'"
+
+
+def test_a_composite_without_a_transition_names_the_composite_not_its_last_state():
+    pick = State(id="pick", kind="composite", loc=L(2), initial="a",
+                 children=(action("a", "reach", 3, success="ok", failure="ko"),
+                           final("ok", "success"), final("ko", "failure")),
+                 transitions=(Transition("success", "done", L(2)),))
+    t = task([pick, final("done", "success")], initial="pick")
+    ct = compile_task(t, emb(), SPECS)
+    with pytest.raises(RuntimeFault) as err:
+        run(ct, Scripted({"pick/a": ["failure"]}))
+    # The executor locates faults at the state entered last (pick/ko) only where the
+    # fault has no place of its own: this one keeps the composite's.
+    fault = err.value.located(path="pick/ko", skill="reach")
+    assert (fault.path, fault.state, fault.skill) == ("pick", "pick", None)
+    assert str(fault) == "pick: no transition for outcome 'failure'"
+
+
+def test_an_unbound_tree_is_a_fault_at_the_first_state():
+    t = task([action("a", "reach", 3, success="done"), final("done", "success")])
+    ct = compile_task(t, emb(), SPECS)
+    with pytest.raises(RuntimeFault, match=r"^a: the tree is not bound to a runtime") as err:
+        ct.root.tick_once()
+    assert err.value.path == "a"
 
 
 def test_halt_reaches_running_act():

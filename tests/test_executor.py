@@ -14,7 +14,12 @@ import pytest
 from forethought.architecture.compiler import compile_task
 from forethought.architecture.executor import Episode, EpisodeOptions
 from forethought.architecture.interfaces import Scenario
-from forethought.architecture.interfaces.errors import CommandRejected
+from forethought.architecture.interfaces.errors import (
+    BusError,
+    CommandRejected,
+    RuntimeFault,
+    SkillError,
+)
 from forethought.architecture.taskformat import load_task
 from forethought.simulator.reality import build_reality
 from forethought.skills.kinematics import kinematics_for
@@ -52,7 +57,9 @@ def episode(panda, task_file: str, robot=None, **options):
 def test_predicted_contact_is_skipped_and_the_alternative_taken(panda):
     result, sink, world = episode(panda, "guarded_fallback.xml")
     try:
-        assert result.success and result.fault is None
+        assert result.success and result.fault is None and result.error is None
+        # No fault, no fault fields: a nominal episode_end is what it always was.
+        assert not [k for k in sink.of("episode_end")[0] if k.startswith("fault_")]
         poke = next(r for r in result.states if r.path == "poke")
         assert poke.skipped and poke.predicted == "contact" and poke.actual == "contact"
         # Skipped means not acted: the real arm never went down to the cube; it only
@@ -82,9 +89,18 @@ def test_a_task_that_loops_without_progress_ends_in_a_fault(panda):
     result, sink, world = episode(panda, "loop.xml", max_state_entries=4)
     try:
         assert not result.success
-        assert result.fault is not None and "poke: more than 4 states entered" in result.fault
+        assert result.fault == ("poke (reach): RuntimeFault: more than 4 states entered; "
+                                "does the task loop without progress?")
+        error = result.error
+        assert type(error) is RuntimeFault and error.cause is None
+        assert (error.path, error.state, error.skill) == ("poke", "poke", "reach")
+        assert error.message == "more than 4 states entered; does the task loop without progress?"
         assert sink.events[-1][0] == "episode_end"
-        assert sink.events[-1][1]["fault"] == result.fault
+        end = sink.events[-1][1]
+        assert end["fault"] == result.fault
+        assert {k: v for k, v in end.items() if k.startswith("fault_")} == {
+            "fault_type": "RuntimeFault", "fault_path": "poke", "fault_state": "poke",
+            "fault_skill": "reach", "fault_cause": None}
     finally:
         world.close()
 
@@ -92,8 +108,10 @@ def test_a_task_that_loops_without_progress_ends_in_a_fault(panda):
 class RejectingWorld:
     """The real world, but its arbitrator refuses every command after a few steps."""
 
-    def __init__(self, inner, after: int) -> None:
+    def __init__(self, inner, after: int, error: Exception | None = None) -> None:
         self.inner, self.after, self.steps = inner, after, 0
+        self.error = error or CommandRejected("arm: joint 'panda_joint1' step too large "
+                                              "(scripted)")
 
     @property
     def control_dt(self):
@@ -108,7 +126,7 @@ class RejectingWorld:
     def step(self, command, n=1):
         self.steps += 1
         if self.steps > self.after:
-            raise CommandRejected("arm: joint 'panda_joint1' step too large (scripted)")
+            raise self.error
         return self.inner.step(command, n)
 
     def close(self):
@@ -122,10 +140,59 @@ def test_a_rejected_command_is_a_fault_with_the_state_and_a_complete_record(pand
     robot = RejectingWorld(real, after=3)
     result, sink, _ = episode(panda, "guarded_fallback.xml", robot=robot, predict=predict)
     try:
-        assert result.fault is not None and "CommandRejected" in result.fault
-        assert result.fault.startswith(("poke: ", "back_off: "))
+        error = result.error
+        assert isinstance(error, CommandRejected) and error is robot.error  # located, not wrapped
+        assert (error.path, error.skill) in (("poke", "reach"), ("back_off", "retreat"))
+        assert error.state == error.path
+        assert result.fault == (f"{error.path} ({error.skill}): CommandRejected: arm: joint "
+                                "'panda_joint1' step too large (scripted)")
         end = sink.events[-1]
         assert end[0] == "episode_end" and end[1]["success"] is False
         assert end[1]["sim_time"] > 0.0
+        assert end[1]["fault"] == result.fault
+        assert (end[1]["fault_type"], end[1]["fault_path"], end[1]["fault_skill"]) == (
+            "CommandRejected", error.path, error.skill)
     finally:
         robot.close()
+
+
+def test_a_lost_robot_is_a_fault_located_at_the_state_with_the_bus_error_as_cause(panda):
+    task = load_task(DATA / "guarded_fallback.xml")
+    real = build_reality(panda, task.scene, Scenario("nominal"), np.random.default_rng(0))
+    lost = BusError("robot node 'robot' is gone (scripted)")
+    robot = RejectingWorld(real, after=3, error=lost)
+    result, sink, _ = episode(panda, "guarded_fallback.xml", robot=robot, predict=False)
+    try:
+        error = result.error
+        assert type(error) is RuntimeFault and error.cause is lost
+        assert (error.path, error.state, error.skill, error.kind) == (
+            "poke", "poke", "reach", "BusError")
+        assert result.fault == "poke (reach): BusError: robot node 'robot' is gone (scripted)"
+        end = sink.events[-1][1]
+        assert (end["fault_type"], end["fault_cause"]) == ("RuntimeFault", "BusError")
+    finally:
+        robot.close()
+
+
+@pytest.mark.parametrize("predict", [True, False])
+def test_a_skill_that_crashes_is_a_skill_error_at_its_state(panda, predict, monkeypatch):
+    from forethought.architecture import executor
+
+    reach = executor.registry.get("reach")
+
+    class Crashing(reach):
+        def step(self, state):
+            raise ZeroDivisionError("scripted crash")
+
+    monkeypatch.setattr(executor.registry, "get", lambda name: Crashing)
+    result, sink, world = episode(panda, "guarded_fallback.xml", predict=predict)
+    try:
+        error = result.error
+        assert isinstance(error, SkillError) and isinstance(error.cause, ZeroDivisionError)
+        assert (error.path, error.skill, error.kind) == ("poke", "reach", "ZeroDivisionError")
+        assert result.fault == "poke (reach): ZeroDivisionError: scripted crash"
+        assert not sink.of("outcome")  # the first state never finished
+        end = sink.events[-1][1]
+        assert (end["fault_type"], end["fault_cause"]) == ("SkillError", "ZeroDivisionError")
+    finally:
+        world.close()

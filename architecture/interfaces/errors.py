@@ -1,9 +1,30 @@
 """Forethought's exceptions: one small hierarchy, each class a built-in's subclass.
 
-Every message starts with where the problem is: ``FILE:LINE:COL`` for task
-files, ``FILE: key.path`` for configs, ``tree/path (skill)`` at run time.
-Errors that collect several problems keep them as :class:`Diagnostic` rows so
-that the CLI can print all of them, one a line.
+::
+
+    ForethoughtError(Exception)
+    ├── InputError(ValueError)         bad input; ``diagnostics`` lists every problem
+    │   ├── TaskFormatError            a task file (``FILE:LINE:COL: message`` rows)
+    │   ├── EmbodimentError            an embodiment or scenario (``FILE: key.path: message``)
+    │   └── CompileError               a task that cannot run on an embodiment
+    ├── RuntimeFault(RuntimeError)     an episode failed while it ran; the place is attributes
+    │   ├── SkillError                 a skill broke its contract or crashed
+    │   └── CommandRejected            a command failed its checks before an actuator
+    └── BusError(ConnectionError)      the bus failed: a lost node, a timeout, a bad payload
+
+Input errors say where in their messages: ``FILE:LINE:COL`` for task files,
+``FILE: key.path`` for configs. Errors that collect several problems keep them
+as :class:`Diagnostic` rows so that the CLI can print all of them, one a line.
+
+A :class:`RuntimeFault` keeps its place as attributes, never as a prefix of its
+message: ``path`` (tree path of the state), ``state`` (its id), ``skill`` (the
+implementation that ran) and ``cause`` (the exception it wraps, if any). Code
+that catches a fault reads them; ``str()`` prints ``tree/path (skill): message``
+and :meth:`RuntimeFault.describe` the one-line record of an episode's end.
+Where an exception of a lower layer (a :class:`BusError`, a plain exception of
+a skill) escapes a state, the executor wraps it (:meth:`RuntimeFault.wrap`)
+at that state; a fault raised without a place is located there
+(:meth:`RuntimeFault.located`, the innermost place wins).
 
 Exit codes used by the CLI: 2 for :class:`InputError` subclasses (bad input),
 3 for :class:`RuntimeFault` and :class:`BusError`.
@@ -71,27 +92,49 @@ class RuntimeFault(ForethoughtError, RuntimeError):
     Where it happened is kept as attributes, not as a prefix of the message:
     ``path`` is the tree path of the state (``"pick/grasp"``), ``state`` its id,
     ``skill`` the skill (implementation) that ran, ``cause`` the underlying
-    exception if there was one. ``str()`` puts the place first.
+    exception if there was one. ``kind`` names what failed: this class, or the
+    cause's class for a fault that only wraps one (:meth:`wrap`). ``str()``
+    puts the place first.
     """
 
     def __init__(self, message: str, *, path: str | None = None, state: str | None = None,
                  skill: str | None = None, cause: BaseException | None = None) -> None:
         self.message = message
         self.path = path
-        self.state = state if state is not None else (path.rsplit("/", 1)[-1] if path else None)
+        self.state = state if state is not None else _leaf(path)
         self.skill = skill
         self.cause = cause
+        self.kind = type(self).__name__
         super().__init__(message)
+
+    @classmethod
+    def wrap(cls, err: BaseException, *, path: str | None = None, state: str | None = None,
+             skill: str | None = None) -> RuntimeFault:
+        """``err`` as a located fault.
+
+        A :class:`RuntimeFault` is located in place (:meth:`located`) and
+        returned; anything else becomes a new ``cls`` with ``err``'s message,
+        ``cause=err`` and ``kind`` the name of ``err``'s type.
+        """
+        if isinstance(err, RuntimeFault):
+            return err.located(path=path, state=state, skill=skill)
+        fault = cls(str(err), path=path, state=state, skill=skill, cause=err)
+        fault.kind = type(err).__name__
+        return fault
 
     def located(self, *, path: str | None = None, state: str | None = None,
                 skill: str | None = None) -> RuntimeFault:
-        """Fill in the place where it is not known yet (the innermost place wins); returns self."""
-        if self.path is None and path is not None:
+        """Fill in the place where it is not known yet; returns self.
+
+        The innermost place wins: a fault that already names another state
+        keeps that state, and takes no state or skill from ``path``'s.
+        """
+        if self.path is not None and path is not None and self.path != path:
+            return self
+        if self.path is None:
             self.path = path
-            if self.state is None:
-                self.state = path.rsplit("/", 1)[-1]
         if self.state is None:
-            self.state = state
+            self.state = state if state is not None else _leaf(self.path)
         if self.skill is None:
             self.skill = skill
         return self
@@ -102,9 +145,19 @@ class RuntimeFault(ForethoughtError, RuntimeError):
             return f"{self.path} ({self.skill})"
         return self.path or (f"({self.skill})" if self.skill else "")
 
+    def describe(self) -> str:
+        """One line: ``"tree/path (skill): Kind: message"``, as an episode's end records it."""
+        where = self.where()
+        return f"{where}: {self.kind}: {self.message}" if where else f"{self.kind}: {self.message}"
+
     def __str__(self) -> str:
         where = self.where()
         return f"{where}: {self.message}" if where else self.message
+
+
+def _leaf(path: str | None) -> str | None:
+    """The state id at the end of a tree path (``"pick/grasp"`` -> ``"grasp"``)."""
+    return path.rsplit("/", 1)[-1] if path else None
 
 
 class SkillError(RuntimeFault):
