@@ -114,6 +114,7 @@ def _start_sim(*extra: str) -> tuple[subprocess.Popen, str]:
             break
     if endpoint is None:
         proc.kill()
+        proc.communicate(timeout=10)
         pytest.fail("the sim process did not report its endpoint")
     return proc, endpoint
 
@@ -130,7 +131,7 @@ def test_two_processes_give_the_same_episode_as_one(tmp_path):
         assert code == 0
     finally:
         proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=10)
+        proc.communicate(timeout=10)  # waits, and closes its stdout
     assert strip_wall(events(one)) == strip_wall(events(two))
 
 
@@ -151,7 +152,7 @@ def test_robot_node_killed_mid_episode_ends_in_fault_with_trace(tmp_path):
             break
         worker.join(timeout=0.05)
     proc.kill()
-    proc.wait(timeout=10)
+    proc.communicate(timeout=10)  # waits, and closes its stdout
     worker.join(timeout=15)
     assert not worker.is_alive(), "the episode hung after its robot node died"
     assert result["code"] == 3
@@ -159,6 +160,10 @@ def test_robot_node_killed_mid_episode_ends_in_fault_with_trace(tmp_path):
     end = trace_events[-1]
     assert end["event"] == "episode_end" and end["success"] is False
     assert "gone" in end["fault"] or "BusError" in end["fault"]
+    # The lost node is a fault of the state that was running, caused by the bus.
+    assert (end["fault_type"], end["fault_cause"]) == ("RuntimeFault", "BusError")
+    assert end["fault_path"] in {e["path"] for e in trace_events if e["event"] == "state_enter"}
+    assert end["fault"].startswith(end["fault_path"])
     assert any(e["event"] == "prediction" for e in trace_events)
 
 
@@ -210,7 +215,7 @@ def test_connecting_to_a_node_of_another_episode_is_refused(tmp_path, capsys):
         err = capsys.readouterr().err
     finally:
         proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=10)
+        proc.communicate(timeout=10)  # waits, and closes its stdout
     assert code == 2
     assert "the robot node serves scenario 'heavy_object', this run expects 'nominal'" in err
     assert "the robot node serves seed 3, this run expects 4" in err
