@@ -25,7 +25,7 @@ from pathlib import Path
 from forethought.architecture.compiler import CompiledTask
 from forethought.architecture.compiler import compile_task as _compile
 from forethought.architecture.embodiment import load_embodiment as _load_embodiment
-from forethought.architecture.embodiment import with_roles
+from forethought.architecture.embodiment_info import with_roles
 from forethought.architecture.executor import EpisodeResult, StateReport
 from forethought.architecture.interfaces import EmbodimentSpec, Scenario
 from forethought.architecture.runner import Loaded, local_robot

@@ -67,11 +67,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_embodiments(args: argparse.Namespace) -> int:
-    from forethought.architecture.embodiment import (
-        embodiment_summary,
-        load_embodiment,
-        shipped_embodiments,
-    )
+    from forethought.architecture.embodiment import load_embodiment, shipped_embodiments
+    from forethought.architecture.embodiment_info import embodiment_summary
 
     for _name, path in sorted(shipped_embodiments().items()):
         print(embodiment_summary(load_embodiment(path)))

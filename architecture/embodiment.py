@@ -11,8 +11,7 @@ problem, each as ``FILE[:LINE:COL]: key.path: message``, for example::
 Joint limits come from the model file; the config may only narrow them.
 
 Model files are read by :mod:`architecture.urdf`; derived capabilities, the
-summary and role remapping live in :mod:`architecture.embodiment_info`. Both
-are re-exported here.
+summary and role remapping live in :mod:`architecture.embodiment_info`.
 
 The generic TOML checking (:class:`ConfigChecker`, :func:`read_toml`,
 :func:`resolve_config`) is shared with :mod:`architecture.scenario`.
@@ -32,11 +31,7 @@ from forethought.architecture.configcheck import (
     read_toml,
     resolve_config,
 )
-from forethought.architecture.embodiment_info import (
-    derive_capabilities,
-    embodiment_summary,
-    with_roles,
-)
+from forethought.architecture.embodiment_info import derive_capabilities
 from forethought.architecture.interfaces import (
     ArmSpec,
     ControllerSpec,
@@ -49,12 +44,8 @@ from forethought.architecture.interfaces import (
 )
 from forethought.architecture.interfaces.errors import did_you_mean
 from forethought.architecture.urdf import (
-    CONTINUOUS_DEFAULT_RANGE,
-    MAX_MODEL_BYTES,
-    PYBULLET_DATA_PREFIX,
     UrdfJoint,
     UrdfModel,
-    _urdf_float,  # noqa: F401  (kept importable from here)
     file_limits,
     quaternion_from_rpy,
     read_urdf,
@@ -65,32 +56,15 @@ from forethought.architecture.urdf import (
 FORMAT_VERSION = 1
 EMBODIMENTS_DIR = Path(__file__).resolve().parent / "embodiments"
 GRIPPER_TYPES = ("parallel",)
-_file_limits = file_limits  # its name before the split into architecture.urdf
 
-# Public names, including those re-exported from architecture.urdf and .embodiment_info
-# (they lived here before the split).
 __all__ = [
-    "CONTINUOUS_DEFAULT_RANGE",
     "EMBODIMENTS_DIR",
     "FORMAT_VERSION",
     "GRIPPER_TYPES",
-    "MAX_MODEL_BYTES",
-    "PYBULLET_DATA_PREFIX",
-    "UrdfJoint",
-    "UrdfModel",
     "check_format",
-    "derive_capabilities",
-    "embodiment_summary",
-    "file_limits",
     "load_embodiment",
-    "quaternion_from_rpy",
-    "read_urdf",
-    "resolve_model_path",
     "shipped_embodiments",
-    "urdf_label",
-    "with_roles",
 ]
-
 
 
 def shipped_embodiments() -> dict[str, Path]:

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 
 from forethought.architecture.compiler import CompiledTask, compile_task
-from forethought.architecture.embodiment import load_embodiment, with_roles
+from forethought.architecture.embodiment import load_embodiment
+from forethought.architecture.embodiment_info import with_roles
 from forethought.architecture.executor import Episode, EpisodeOptions, EpisodeResult, StateReport
 from forethought.architecture.interfaces import (
     EmbodimentSpec,

@@ -14,15 +14,11 @@ import pybullet_data
 import pytest
 
 from forethought.architecture.configcheck import toml_key_lines
-from forethought.architecture.embodiment import (
-    CONTINUOUS_DEFAULT_RANGE,
-    embodiment_summary,
-    load_embodiment,
-    quaternion_from_rpy,
-    shipped_embodiments,
-)
+from forethought.architecture.embodiment import load_embodiment, shipped_embodiments
+from forethought.architecture.embodiment_info import embodiment_summary
 from forethought.architecture.interfaces import ControllerSpec, EmbodimentSpec
 from forethought.architecture.interfaces.errors import EmbodimentError, InputError
+from forethought.architecture.urdf import CONTINUOUS_DEFAULT_RANGE, quaternion_from_rpy
 
 PANDA_TOML = Path(__file__).resolve().parent.parent / "architecture" / "embodiments" / "panda.toml"
 PANDA_URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
