@@ -126,7 +126,7 @@ class _Builder(Reader):
         outcome it leaves uncovered or the states it leaves unreached.
         """
         out = []
-        allowed = schema.CHILDREN.get(el.tag, ())
+        allowed = schema.allowed_children(el.tag)
         for on in child_elements(el):
             if on.tag != "on":
                 if on.tag not in allowed:  # misplaced (reported): maybe a mangled <on>

@@ -6,12 +6,19 @@ tag's own line and column (:meth:`SafeDocument.loc`). Messages are rewritten
 from libxml2's wording into the task format's (``<object> attribute 'size':
 ...``), with the regular expressions of the schema replaced by a description
 of what is expected and a "did you mean" for misspelled names.
+
+libxml2 also stops checking an element's content at its first unexpected
+child; :func:`check_structure` does not, so every misplaced, repeated or
+missing element is reported. Its rules (which children each element takes,
+which at most once, which are required) are read from the XSD itself
+(:class:`Structure`), so the schema stays their one source.
 """
 
 from __future__ import annotations
 
 import functools
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,12 +54,30 @@ _VALUE_ERRORS = ("PATTERN", "DATATYPE", "ENUMERATION", "MINEXCLUSIVE", "MININCLU
 
 
 @dataclass(frozen=True)
+class Structure:
+    """The content rules of the XSD, per element tag, as :func:`check_structure` applies them.
+
+    A tag declared with several types (``<composite>`` inside ``<states>`` and
+    as the root of an included file) takes the children of either, in the
+    order the schema first lists them; a child is single or required only
+    where every one of its types says so.
+    """
+
+    children: dict[str, tuple[str, ...]]  # tag -> the child tags it may hold
+    single: dict[str, frozenset[str]]  # tag -> children allowed at most once
+    required: dict[str, tuple[str, ...]]  # tag -> children it must have
+    conditions: tuple[str, ...]  # the members of the schema's ``Condition`` group
+    one_condition: frozenset[str]  # tags whose content is exactly one condition
+
+
+@dataclass(frozen=True)
 class Schema:
     """The compiled XSD and what the messages need to know of it."""
 
     xsd: Any  # lxml.etree.XMLSchema
     attributes: dict[str, dict[str, str]]  # element tag -> attribute -> simple type name
     elements: tuple[str, ...]  # every element name the schema declares
+    structure: Structure
 
 
 @functools.lru_cache(maxsize=1)
@@ -77,7 +102,98 @@ def load_schema() -> Schema:
         if tag not in elements:
             elements.append(tag)
         attributes.setdefault(tag, {}).update(types.get(el.get("type", ""), {}))
-    return Schema(xsd, attributes, tuple(elements))
+    return Schema(xsd, attributes, tuple(elements), derive_structure(tree.getroot()))
+
+
+def allowed_children(tag: str) -> tuple[str, ...]:
+    """The child tags the schema allows in ``<tag>`` (none for an unknown tag)."""
+    return load_schema().structure.children.get(tag, ())
+
+
+# --------------------------------------------------------------------------- content rules
+
+@dataclass(frozen=True)
+class _Particle:
+    """One child element a complex type allows, with what its place in the model implies."""
+
+    tag: str
+    single: bool  # at most once: maxOccurs 1 and not inside a repeated or choice group
+    required: bool  # minOccurs >= 1 and not inside an optional or choice group
+
+
+def _occurs(node: Any) -> tuple[bool, bool]:
+    """``(may repeat, may be absent)`` from a particle's ``maxOccurs``/``minOccurs``."""
+    return node.get("maxOccurs", "1") != "1", node.get("minOccurs", "1") == "0"
+
+
+def _particles(node: Any, groups: dict[str, Any], repeated: bool = False,
+               optional: bool = False) -> Iterator[_Particle]:
+    """The child elements of a content model (sequence, all, choice, group), in order."""
+    for child in node:
+        if child.tag == f"{XS}element":
+            rep, opt = _occurs(child)
+            yield _Particle(child.get("name") or child.get("ref", ""),
+                            not (repeated or rep), not (optional or opt))
+        elif child.tag in (f"{XS}sequence", f"{XS}all", f"{XS}choice", f"{XS}group"):
+            rep, opt = _occurs(child)
+            # A member of a choice is one alternative: never required, never "the one".
+            choice = child.tag == f"{XS}choice"
+            body = groups[child.get("ref")] if child.get("ref") else child
+            yield from _particles(body, groups, repeated or rep or choice,
+                                  optional or opt or choice)
+
+
+def _merge(seen: list[list[_Particle]]) -> tuple[tuple[str, ...], frozenset[str], tuple[str, ...]]:
+    """Children, single and required of one tag over every type it is declared with."""
+    children = tuple(dict.fromkeys(p.tag for ps in seen for p in ps))
+
+    def everywhere(flag: str) -> list[str]:
+        return [t for t in children
+                if all(any(p.tag == t and getattr(p, flag) for p in ps) for ps in seen)]
+
+    return children, frozenset(everywhere("single")), tuple(everywhere("required"))
+
+
+def derive_structure(root: Any) -> Structure:
+    """Read :class:`Structure` from the XSD document ``root`` (an ``xs:schema`` element)."""
+    types = {ct.get("name"): ct for ct in root.iter(f"{XS}complexType") if ct.get("name")}
+    groups = {g.get("name"): g for g in root.iter(f"{XS}group") if g.get("name")}
+    per_tag: dict[str, list[list[_Particle]]] = {}
+    for el in root.iter(f"{XS}element"):
+        tag = el.get("name")
+        if not tag:
+            continue
+        ct = types.get(el.get("type", ""))
+        if ct is None:  # an anonymous type, declared inside the element
+            ct = el.find(f"{XS}complexType")
+        per_tag.setdefault(tag, []).append(list(_particles(ct, groups)) if ct is not None else [])
+    children: dict[str, tuple[str, ...]] = {}
+    single: dict[str, frozenset[str]] = {}
+    required: dict[str, tuple[str, ...]] = {}
+    for tag, seen in per_tag.items():
+        kids, once, needed = _merge(seen)
+        if kids:
+            children[tag] = kids
+        if once:
+            single[tag] = once
+        if needed:
+            required[tag] = needed
+    condition_group = groups.get("Condition")
+    conditions = tuple(p.tag for p in _particles(condition_group, groups)) \
+        if condition_group is not None else ()
+    # Exactly one condition: a content model that is one reference to the group, once.
+    one = frozenset(
+        el.get("name") for el in root.iter(f"{XS}element")
+        if el.get("name") and _is_one_condition(types.get(el.get("type", ""))))
+    return Structure(children, single, required, conditions, one)
+
+
+def _is_one_condition(ct: Any) -> bool:
+    if ct is None:
+        return False
+    model = [c for c in ct if c.tag != f"{XS}attribute" and c.tag != f"{XS}annotation"]
+    return (len(model) == 1 and model[0].tag == f"{XS}group"
+            and model[0].get("ref") == "Condition" and _occurs(model[0]) == (False, False))
 
 
 def validate(doc: SafeDocument, reporter: Reporter) -> int:
@@ -126,7 +242,7 @@ def rewrite(message: str, type_name: str, schema: Schema) -> str:
     if m:
         tag, rest = m.groups()
         if "Character content" in rest:
-            where = " (or put it in <description>)" if tag in _SINGLE else ""
+            where = " (or put it in <description>)" if _takes_description(tag, schema) else ""
             return f"text is not allowed inside <{tag}>; remove it{where}"
         if "is required but missing" in rest:
             hint = ' (write format="1")' if "'format'" in rest else ""
@@ -146,38 +262,20 @@ def rewrite(message: str, type_name: str, schema: Schema) -> str:
 
 # --------------------------------------------------------------------------- structure
 
-_CONDITIONS = ("all", "any", "not", "holding", "at", "lifted", "contact", "gripper_closed")
-_MACHINE = ("state", "composite", "final", "include")
-# Allowed children per element, mirroring task.xsd. libxml2 stops checking an
-# element's content at its first unexpected child; this pass does not, so every
-# misplaced element is reported, with the children allowed there (its reports
-# replace the XSD's content reports at the same element).
-CHILDREN: dict[str, tuple[str, ...]] = {
-    "task": ("description", "hands", "scene", "states", "success", "failure"),
-    "hands": ("hand",),
-    "scene": ("object", "marker"),
-    "states": _MACHINE,
-    "state": ("description", "param", "on"),
-    "composite": ("description", *_MACHINE, "on"),
-    "include": ("on",),
-    "success": _CONDITIONS,
-    "failure": _CONDITIONS,
-    "not": _CONDITIONS,
-    "all": _CONDITIONS,
-    "any": _CONDITIONS,
-}
-_SINGLE = {"task": ("description", "hands", "scene", "states", "success", "failure"),
-           "state": ("description",), "composite": ("description",)}
-_REQUIRED = {"task": ("hands", "states"), "hands": ("hand",)}
+# How to add what is missing, by the tag of a required child (wording, not structure).
 _HOW = {"hands": 'add <hands><hand role="primary"/></hands>',
         "states": 'add <states initial="..."> holding the states and final states',
         "hand": 'add <hand role="primary"/>'}
-_ONE_CONDITION = ("success", "failure", "not")
+
+
+def _takes_description(tag: str, schema: Schema) -> bool:
+    return "description" in schema.structure.children.get(tag, ())
 
 
 def check_structure(doc: SafeDocument, reporter: Reporter) -> None:
     """Report misplaced, repeated or missing elements, unknown attributes and stray text."""
-    attributes = load_schema().attributes
+    schema = load_schema()
+    attributes = schema.attributes
     misplaced: set[Any] = set()  # reported once; their attributes and content are not checked
     for el in doc.positions or ():
         parent = el.getparent()
@@ -197,19 +295,20 @@ def check_structure(doc: SafeDocument, reporter: Reporter) -> None:
                                  f"{', '.join(sorted(known)) or 'none'}", covered=True)
         if tag != "description" and ((el.text or "").strip()
                                      or any((c.tail or "").strip() for c in el)):
-            where = " (or put it in <description>)" if tag in _SINGLE else ""
+            where = " (or put it in <description>)" if _takes_description(tag, schema) else ""
             reporter.add(loc, f"text is not allowed inside <{tag}>; remove it{where}",
                          covered=True)
         children = [c for c in el if isinstance(c.tag, str)]
-        misplaced.update(_check_children(doc, el, children, reporter, attributes))
+        misplaced.update(_check_children(doc, el, children, reporter, schema))
 
 
 def _check_children(doc: SafeDocument, el: Any, children: list[Any], reporter: Reporter,
-                    attributes: dict[str, dict[str, str]]) -> list[Any]:
+                    schema: Schema) -> list[Any]:
     """Report problems with ``el``'s children; return the misplaced ones."""
     tag = el.tag
-    allowed = CHILDREN.get(tag, ())
-    if not allowed and tag in attributes and children:
+    rules = schema.structure
+    allowed = rules.children.get(tag, ())
+    if not allowed and tag in schema.attributes and children:
         names = ", ".join(dict.fromkeys(f"<{short(str(c.tag))}>" for c in children))
         reporter.add(doc.loc(el), f"<{tag}> takes no child elements; remove {names}",
                      content=True)
@@ -223,17 +322,17 @@ def _check_children(doc: SafeDocument, el: Any, children: list[Any], reporter: R
             expected = f"; allowed in <{tag}>: {', '.join(allowed)}" if allowed else ""
             reporter.add(doc.loc(c), f"<{short(str(ctag))}> is not allowed here"
                          f"{did_you_mean(str(ctag), allowed)}{expected}", content=True)
-        elif ctag in _SINGLE.get(tag, ()) and ctag in seen:
+        elif ctag in rules.single.get(tag, ()) and ctag in seen:
             reporter.add(doc.loc(c), f"<{ctag}> appears twice in <{tag}> (first at line "
                          f"{doc.loc(seen[ctag]).line}); keep one", content=True)
         seen.setdefault(ctag, c)
-    for need in _REQUIRED.get(tag, ()):
+    for need in rules.required.get(tag, ()):
         if need not in seen:
             reporter.add(doc.loc(el), f"<{tag}> needs a <{need}> element; {_HOW[need]}",
                          content=True)
-    conditions = [c for c in children if c.tag in _CONDITIONS]
+    conditions = [c for c in children if c.tag in rules.conditions]
     # "Needs" only when nothing is there: misplaced children are reported already.
-    if tag in _ONE_CONDITION:
+    if tag in rules.one_condition:
         if not children:
             reporter.add(doc.loc(el), f"<{tag}> needs one condition", content=True)
         for extra in conditions[1:]:
@@ -241,7 +340,9 @@ def _check_children(doc: SafeDocument, el: Any, children: list[Any], reporter: R
                          "several with <all> or <any>", content=True)
     if tag in ("all", "any") and not children:
         reporter.add(doc.loc(el), f"<{tag}> needs at least one condition", content=True)
-    if tag in ("composite", "states") and not any(c.tag in _MACHINE or c.tag not in allowed
+    # The kinds of state are what <states> holds; an <on> alone is no state.
+    kinds = rules.children.get("states", ())
+    if tag in ("composite", "states") and not any(c.tag in kinds or c.tag not in allowed
                                                   for c in children):
         reporter.add(doc.loc(el), f"<{tag}> needs at least one state", content=True)
     return misplaced
