@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from forethought.architecture.cli import main
+from forethought.architecture.interfaces.errors import BusError, RuntimeFault, SkillError
 from forethought.statemachines import task_path
 
 DATA = Path(__file__).parent / "data" / "tasks"
@@ -149,3 +150,22 @@ def test_negative_seed_is_a_usage_error(capsys):
         main(["run", "pick_and_place", "--embodiment", "panda", "--seed", "-1"])
     assert ex.value.code == 2
     assert "--seed: expected an integer >= 0, got -1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("error", "printed"), [
+    (RuntimeFault("stalled", path="pick/grasp", skill="haptic_grasp"),
+     "fault: pick/grasp (haptic_grasp): stalled"),
+    (SkillError.wrap(KeyError("cube"), path="pick/approach", skill="reach"),
+     "fault: pick/approach (reach): 'cube'"),
+    (BusError("forethought/robot/robot/step: no reply within 2 s"),
+     "fault: forethought/robot/robot/step: no reply within 2 s"),
+])
+def test_a_fault_outside_an_episode_exits_3_with_its_place(error, printed, capsys, monkeypatch):
+    from forethought.architecture import cli
+
+    def fail(args):
+        raise error
+
+    monkeypatch.setattr(cli, "cmd_embodiments", fail)
+    assert main(["embodiments"]) == 3
+    assert capsys.readouterr().err.splitlines() == [printed]
