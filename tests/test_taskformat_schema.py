@@ -84,3 +84,10 @@ def test_an_anonymous_type_and_a_choice_are_read_too():
     assert rules.single == {"box": frozenset({"lid"})}
     assert rules.required == {"box": ("lid",)}
     assert rules.conditions == () and rules.one_condition == frozenset()
+
+
+def test_the_condition_parser_knows_exactly_the_schema_s_conditions():
+    # Each kind needs its own parsing code, so the parser lists them; the schema decides.
+    from forethought.architecture.taskformat.conditions import COMBINATORS, LEAVES
+
+    assert (*COMBINATORS, *LEAVES) == schema.load_schema().structure.conditions
