@@ -15,8 +15,10 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "api.md"
 
 
 def _example() -> str:
-    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.S)
-    assert len(blocks) == 1, "docs/api.md should have exactly one python example"
+    """The script of the section "Example" of docs/api.md."""
+    section = DOC.read_text().split("\n## Example\n", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert len(blocks) == 1, "the Example section of docs/api.md should have one python block"
     return blocks[0]
 
 

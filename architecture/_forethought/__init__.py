@@ -45,9 +45,15 @@ if TYPE_CHECKING:
         run_episode,
     )
     from forethought.architecture.interfaces.errors import (
+        BusError,
+        CommandRejected,
+        CompileError,
+        EmbodimentError,
         ForethoughtError,
         InputError,
         RuntimeFault,
+        SkillError,
+        TaskFormatError,
     )
 
 try:
@@ -57,18 +63,25 @@ except _metadata.PackageNotFoundError:  # a source tree that is not installed
 
 # Loaded on first use (PEP 562), so that importing one room, for example
 # forethought.architecture.interfaces, does not import the compiler and the rest.
-_ERRORS = ("ForethoughtError", "InputError", "RuntimeFault")
+_ERRORS = ("BusError", "CommandRejected", "CompileError", "EmbodimentError",
+           "ForethoughtError", "InputError", "RuntimeFault", "SkillError", "TaskFormatError")
 
 __all__ = [
+    "BusError",
+    "CommandRejected",
+    "CompileError",
     "CompiledTask",
+    "EmbodimentError",
     "EmbodimentSpec",
     "EpisodeResult",
     "ForethoughtError",
     "InputError",
     "RuntimeFault",
     "Scenario",
+    "SkillError",
     "StateReport",
     "Task",
+    "TaskFormatError",
     "Trace",
     "__version__",
     "compile_task",
