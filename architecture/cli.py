@@ -163,8 +163,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    from forethought.architecture.bus.server import serve_robot
     from forethought.architecture.runner import ROBOT_NAME, load_all, reality_rng, robot_info
-    from forethought.simulator.node import serve_robot
     from forethought.simulator.reality import build_reality
 
     loaded = load_all(args.task, args.embodiment, args.scenario, args.role)

@@ -174,7 +174,7 @@ def local_robot(
 ) -> Iterator[tuple[Any, RobotInterface, TimedRobot]]:
     """Start the simulated robot node in this process and yield (bus, remote robot, timer)."""
     from forethought.architecture.bus import Bus, RemoteRobot
-    from forethought.simulator.node import RobotNode
+    from forethought.architecture.bus.server import RobotNode
     from forethought.simulator.reality import build_reality
 
     with ExitStack() as stack:

@@ -10,12 +10,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.simulator.bodies import ObjectBody
 from forethought.simulator.scene_builder import GripperHandles
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
-
-    from forethought.simulator.physics import _Object
 
 #: Contact points farther apart than this (m) are not touching.
 TOUCH_DISTANCE = 1e-3
@@ -36,7 +35,7 @@ class ContactsMixin:
 
     if TYPE_CHECKING:
 
-        def _object(self, name: str) -> _Object: ...
+        def _object(self, name: str) -> ObjectBody: ...
 
     def _label(self, body: int, link: int) -> str | None:
         if body == self.table:

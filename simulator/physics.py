@@ -31,8 +31,6 @@ mixins of :class:`PhysicsWorld`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
@@ -55,7 +53,8 @@ from forethought.simulator.arbitrator import (
     send_arm_targets,
     send_gripper_command,
 )
-from forethought.simulator.contacts import TOUCH_DISTANCE, ContactsMixin  # noqa: F401  (importable here)
+from forethought.simulator.bodies import ObjectBody
+from forethought.simulator.contacts import ContactsMixin
 from forethought.simulator.quiet import quiet_c_output
 from forethought.simulator.scene_builder import (
     ArmHandles,
@@ -84,14 +83,6 @@ VISIBLE_MIN_Z = -0.05
 VISION_STD_FLOOR = 1e-3
 #: Where removed objects are parked, m below the table; they are static and collide with nothing.
 PARK_DEPTH = 10.0
-
-
-@dataclass
-class _Object:
-    name: str
-    body: int
-    mass: float  # kg, restored when a removed object comes back
-    park: tuple[float, float, float]
 
 
 def _copy_state(state: RobotState, time: float) -> RobotState:
@@ -168,7 +159,7 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
         self._closed = False
         self._physics_dt = embodiment.controller.physics_dt
         self._substeps = embodiment.controller.control_substeps
-        self._objects: dict[str, _Object] = {}
+        self._objects: dict[str, ObjectBody] = {}
         self._by_body: dict[int, str] = {}
         self._removed: set[str] = set()
         self._pushes: list[tuple[int, Push]] = []
@@ -211,7 +202,7 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
                 )
             body = build_object(self.client, spec)
             park = (0.0, 0.0, -PARK_DEPTH - k)
-            self._objects[spec.name] = _Object(spec.name, body, spec.mass, park)
+            self._objects[spec.name] = ObjectBody(spec.name, body, spec.mass, park)
             self._by_body[body] = spec.name
         self.markers = {m.name: build_marker(self.client, m) for m in scene.markers}
         for name, arm in self._arms.items():
@@ -317,7 +308,7 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
         """Names of the objects present (declared and not removed), in scene order."""
         return tuple(n for n in self._objects if n not in self._removed)
 
-    def _object(self, name: str) -> _Object:
+    def _object(self, name: str) -> ObjectBody:
         obj = self._objects.get(name)
         if obj is None or name in self._removed:
             state = "was removed" if obj is not None else "is not in the scene"
@@ -378,13 +369,13 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
         self._raw = None
         self._period_contacts = None
 
-    def _park(self, obj: _Object) -> None:
+    def _park(self, obj: ObjectBody) -> None:
         self.client.resetBasePositionAndOrientation(obj.body, obj.park, (0.0, 0.0, 0.0, 1.0))
         self.client.resetBaseVelocity(obj.body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         self.client.changeDynamics(obj.body, -1, mass=0.0)
         self.client.setCollisionFilterGroupMask(obj.body, -1, 0, 0)
 
-    def _unpark(self, obj: _Object) -> None:
+    def _unpark(self, obj: ObjectBody) -> None:
         self.client.changeDynamics(obj.body, -1, mass=obj.mass)
         self.client.setCollisionFilterGroupMask(obj.body, -1, 1, -1)
 
@@ -537,9 +528,5 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-# Names from before the split into simulator.contacts and simulator.snapshots.
-_Raw = RawReading
-_Saved = SavedState
 
 __all__ = ["PhysicsWorld"]

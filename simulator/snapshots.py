@@ -20,11 +20,10 @@ import numpy as np
 
 from forethought.architecture.interfaces import GripperCommand, Push
 from forethought.simulator.arbitrator import ArmTarget, ControlArbitrator
+from forethought.simulator.bodies import ObjectBody
 
 if TYPE_CHECKING:
     from pybullet_utils.bullet_client import BulletClient
-
-    from forethought.simulator.physics import _Object
 
 
 @dataclass
@@ -55,7 +54,7 @@ class SnapshotsMixin:
 
     client: BulletClient
     arbitrator: ControlArbitrator
-    _objects: dict[str, _Object]
+    _objects: dict[str, ObjectBody]
     _removed: set[str]
     _pushes: list[tuple[int, Push]]
     _steps: int
@@ -66,9 +65,9 @@ class SnapshotsMixin:
 
         def _read_raw(self) -> RawReading: ...
 
-        def _park(self, obj: _Object) -> None: ...
+        def _park(self, obj: ObjectBody) -> None: ...
 
-        def _unpark(self, obj: _Object) -> None: ...
+        def _unpark(self, obj: ObjectBody) -> None: ...
 
         def _send_all(self) -> None: ...
 

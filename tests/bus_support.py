@@ -32,7 +32,7 @@ from forethought.architecture.interfaces import (
     RobotState,
 )
 from forethought.architecture.interfaces.errors import CommandRejected
-from forethought.skills.testing import MockRobot
+from forethought.architecture.interfaces.mock_robot import MockRobot
 
 
 def toy_embodiment() -> EmbodimentSpec:
@@ -153,7 +153,7 @@ def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseExc
 
 
 def _main(argv: list[str]) -> int:
-    from forethought.simulator.node import serve_robot
+    from forethought.architecture.bus.server import serve_robot
 
     p = argparse.ArgumentParser()
     p.add_argument("--listen", action="append", default=[])

@@ -18,6 +18,7 @@ from bus_support import (
 )
 
 from forethought.architecture.bus import Bus, RemoteRobot, episode_events, robot_keys
+from forethought.architecture.bus.server import RobotNode, serve_robot
 from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
 from forethought.architecture.interfaces.errors import (
     BusError,
@@ -25,7 +26,6 @@ from forethought.architecture.interfaces.errors import (
     InputError,
     RuntimeFault,
 )
-from forethought.simulator.node import RobotNode, serve_robot
 
 BOUND = 5.0  # s, hang guard for calls that should return promptly
 

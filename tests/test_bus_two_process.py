@@ -28,7 +28,7 @@ from forethought.architecture.interfaces.errors import BusError, CommandRejected
 HELPER = Path(__file__).with_name("bus_support.py")
 START_BOUND = 20.0  # s, for the child to import numpy/zenoh and come up (shared CI cores)
 GONE_BOUND = 10.0  # s, hang guard: a lost node is reported in about a second (lease 1 s);
-#   how fast is measured by architecture/bus/bench.py, not asserted here
+#   how fast is measured by architecture/bench_bus.py, not asserted here
 
 
 def _read_lines(stream, lines: queue.Queue[str]) -> None:

@@ -35,6 +35,7 @@ from forethought.architecture.interfaces import (
     SceneSpec,
 )
 from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.architecture.trace import read_trace
 from forethought.simulator.physics import PhysicsWorld
 from forethought.skills import registry
@@ -42,7 +43,6 @@ from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import ArmKinematics, kinematics_for, quat_to_matrix
 from forethought.skills.motion import minimum_jerk_shape
 from forethought.skills.posture import grasp_rotation, solver_for
-from forethought.skills.testing import SceneWorld
 
 URDF = Path(__file__).parents[1] / "architecture" / "embodiments" / "iiwa_wsg50.urdf"
 G = 9.81

@@ -8,11 +8,12 @@ from skills_support import panda, pick_place_scene
 
 from forethought.architecture.interfaces import REQUIRED, RobotCommand, RobotState
 from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.architecture.interfaces.mock_robot import MockRobot
+from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
 from forethought.skills.library.common import clearance_bounds
-from forethought.skills.testing import MockRobot, SceneWorld
 
 G = 9.81
 

@@ -15,10 +15,10 @@ import pytest
 from skills_support import panda, pick_place_scene
 
 from forethought.architecture.interfaces import ObjectBelief, SceneSpec
+from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
-from forethought.skills.testing import SceneWorld
 
 physics = pytest.importorskip("forethought.simulator.physics")
 

@@ -11,12 +11,17 @@ Public API::
         .query(key, obj=None, *, timeout=1.0) -> obj
         .declare_token(key) -> Token   .watch(key) -> LivelinessWatch   .alive_tokens(key)
         .locators() -> list[str]   .peers() -> list[str]   .release(obj)   .close()
-    RemoteRobot(bus, robot="robot", timeout=1.0, *, wait=5.0)  # RobotInterface
+    RemoteRobot(bus, robot="robot", timeout=1.0, *, wait=5.0)  # RobotInterface (the client)
+    RobotNode(bus, robot, name="robot", info=None)  # serves any RobotInterface (the server)
+        .start()  .stop()  .run_forever(stop_event=None)   # context manager
+    serve_robot(robot, *, listen=(), connect=(), name="robot", ...) -> str  # open, serve, close
     robot_keys(robot) -> RobotKeys   episode_events(episode_id) -> str   check_name(value, what)
     codec: JSON payloads (state/command/observation/pose/error <-> dict, dumps/loads)
 
-The robot node that serves a robot is ``simulator.node.RobotNode``;
-docs/bus.md lists every key expression and payload.
+The robot protocol is all here, side by side: client (``remote``), server
+(``server``), payloads (``codec``) and key expressions (``keys``); docs/bus.md
+lists every key expression and payload. The bus knows robots only through
+``architecture.interfaces``: it never imports the simulator.
 """
 
 from forethought.architecture.bus import codec
@@ -32,6 +37,7 @@ from forethought.architecture.bus.keys import (
     robot_keys,
 )
 from forethought.architecture.bus.remote import RemoteRobot
+from forethought.architecture.bus.server import RobotNode, serve_robot
 from forethought.architecture.bus.session import (
     Bus,
     LivelinessWatch,
@@ -52,6 +58,7 @@ __all__ = [
     "Publisher",
     "RemoteRobot",
     "RobotKeys",
+    "RobotNode",
     "Service",
     "Subscription",
     "Token",
@@ -61,4 +68,5 @@ __all__ = [
     "episode_events",
     "make_config",
     "robot_keys",
+    "serve_robot",
 ]

@@ -1,6 +1,6 @@
 """The remote robot: :class:`~architecture.interfaces.RobotInterface` over the bus.
 
-Every call is one query to the robot node (simulator/node.py) named
+Every call is one query to the robot node (architecture/bus/server.py) named
 ``robot``; a liveliness watch on ``forethought/robot/{robot}/alive`` notices
 the node vanishing. Once the node has been seen gone, every later call
 raises :class:`BusError` at once: a node that comes back is a new robot

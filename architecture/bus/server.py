@@ -1,7 +1,12 @@
-"""The robot node: serves one robot (any RobotInterface) over the bus.
+"""The server side of the robot protocol: serves one robot (any RobotInterface) on the bus.
 
-It is the process ``forethought sim`` runs (or a thread of a test). Per robot
-name it declares (architecture/bus/keys.py):
+:class:`RobotNode` is the counterpart of :class:`~architecture.bus.remote.RemoteRobot`
+(the client); both speak the payloads of :mod:`architecture.bus.codec` on the
+key expressions of :mod:`architecture.bus.keys`. What it serves is the caller's:
+``forethought sim`` serves the simulator's reality, a test a MockRobot, a
+driver a real robot. It runs as its own process (``forethought sim``) or as a
+thread of the episode's process (``runner.local_robot``, tests). Per robot
+name it declares:
 
 * queryables ``step``, ``state``, ``observe``, ``info`` and ``shutdown``,
   each answered on a worker thread of the bus, the robot itself guarded by a
@@ -26,9 +31,10 @@ from importlib import metadata
 from types import FrameType
 from typing import Any
 
-from forethought.architecture.bus import Bus, Publisher, Service, Token, codec
+from forethought.architecture.bus import codec
 from forethought.architecture.bus.config import LEASE
 from forethought.architecture.bus.keys import robot_keys
+from forethought.architecture.bus.session import Bus, Publisher, Service, Token
 from forethought.architecture.interfaces import RobotInterface
 from forethought.architecture.interfaces.errors import BusError, ForethoughtError
 

@@ -1,6 +1,6 @@
 """Step round-trip latency of the bus (a benchmark, not a test).
 
-Run ``python -m forethought.architecture.bus.bench [N]``. It drives a MockRobot (a
+Run ``python -m forethought.architecture.bench_bus [N]``. It drives a MockRobot (a
 7-joint arm with a parallel gripper, the Panda's shape) with ``step(None)``
 through a RemoteRobot and a RobotNode:
 
@@ -11,6 +11,9 @@ through a RemoteRobot and a RobotNode:
 Each result gives the median, 99th percentile and mean of the wall time of
 one step call, in microseconds, plus the RemoteRobot's own count of bus
 time per round trip.
+
+It lives above the bus, not in it: it needs a robot to serve (the mock robot
+of ``architecture.interfaces.mock_robot``) besides the bus's client and server.
 """
 
 from __future__ import annotations
@@ -21,11 +24,12 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from typing import Any
 
 from forethought.architecture.bus.remote import RemoteRobot
+from forethought.architecture.bus.server import RobotNode, serve_robot
 from forethought.architecture.bus.session import Bus
 from forethought.architecture.interfaces import ArmSpec, EmbodimentSpec, GripperSpec
+from forethought.architecture.interfaces.mock_robot import MockRobot
 
 
 def _embodiment() -> EmbodimentSpec:
@@ -36,14 +40,12 @@ def _embodiment() -> EmbodimentSpec:
     gripper = GripperSpec(
         name="hand", arm="arm", type="parallel", joints=("f1", "f2"), finger_links=("l", "r"),
         tactile_links=("l", "r"), max_width=0.08, min_width=0.0, max_force=40.0, max_speed=0.1)
-    return EmbodimentSpec(name="bench", source="architecture/bus/bench.py", models=(),
+    return EmbodimentSpec(name="bench", source="architecture/bench_bus.py", models=(),
                           arms=(arm,), grippers=(gripper,), roles={"primary": "arm"},
                           skills={}, capabilities=frozenset())
 
 
-def _mock() -> Any:
-    from forethought.skills.testing import MockRobot
-
+def _mock() -> MockRobot:
     return MockRobot(_embodiment())
 
 
@@ -69,15 +71,11 @@ def _time_steps(remote: RemoteRobot, n: int) -> dict[str, float]:
 
 
 def _in_process(n: int) -> dict[str, float]:
-    from forethought.simulator.node import RobotNode
-
     with Bus() as bus, RobotNode(bus, _mock(), name="bench"):
         return _time_steps(RemoteRobot(bus, "bench"), n)
 
 
 def _loopback_tcp(n: int) -> dict[str, float]:
-    from forethought.simulator.node import RobotNode
-
     with (
         Bus(listen=["tcp/127.0.0.1:0"]) as node_bus,
         RobotNode(node_bus, _mock(), name="bench"),
@@ -88,7 +86,7 @@ def _loopback_tcp(n: int) -> dict[str, float]:
 
 def _two_process(n: int) -> dict[str, float]:
     child = subprocess.Popen(
-        [sys.executable, "-m", "forethought.architecture.bus.bench", "--serve"],
+        [sys.executable, "-m", "forethought.architecture.bench_bus", "--serve"],
                              stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout is not None
@@ -121,8 +119,6 @@ def measure_roundtrip(n: int = 500) -> dict[str, dict[str, float]]:
 
 
 def _serve() -> None:
-    from forethought.simulator.node import serve_robot
-
     serve_robot(_mock(), listen=["tcp/127.0.0.1:0"], name="bench",
                 on_ready=lambda node: print(json.dumps(node.bus.locators()), flush=True))
 

@@ -1,7 +1,8 @@
 """A scripted mock robot: the test seam for skills, the executor and the bus.
 
 Like httpx's ``MockTransport``, it replaces the robot without monkeypatching.
-It implements :class:`~architecture.interfaces.RobotInterface` with simple,
+It lives beside the interface it implements, :class:`~architecture.interfaces.RobotInterface`,
+and like it imports nothing but the interfaces and numpy. Its kinematics are simple,
 deterministic kinematics:
 
 * arm joints reach their position targets exactly and at once: the state a
@@ -19,9 +20,8 @@ deterministic kinematics:
   appears when the hand rises (a lift) or descends onto the table (a place);
 * ``observe_objects`` returns ``objects`` as given.
 
-:class:`SceneWorld` is the matching test seam for
-:class:`~architecture.interfaces.WorldInterface`: a world belief that is
-just a :class:`~architecture.interfaces.SceneSpec`.
+The matching test seam for :class:`~architecture.interfaces.WorldInterface`
+is :class:`~architecture.interfaces.mock_world.SceneWorld`.
 
 Scripted faults: ``fail_after`` steps raises the given exception, to test the
 fault paths of whatever drives the robot.
@@ -37,14 +37,10 @@ from forethought.architecture.interfaces import (
     ArmState,
     EmbodimentSpec,
     GripperState,
-    MarkerSpec,
-    ObjectBelief,
     ObjectObservation,
     RobotCommand,
     RobotState,
-    SceneSpec,
 )
-from forethought.architecture.interfaces.errors import did_you_mean
 
 WristLoadFn = Callable[[float, Mapping[str, np.ndarray]], Sequence[float]]
 
@@ -137,40 +133,3 @@ class MockRobot:
 
     def observe_objects(self) -> dict[str, ObjectObservation]:
         return dict(self.objects)
-
-
-class SceneWorld:
-    """A :class:`~architecture.interfaces.WorldInterface` that believes exactly a scene.
-
-    Objects keep their declared poses (``position_std`` m is reported as
-    given); the table top is at z = 0. Unknown names raise KeyError listing
-    the known ones.
-    """
-
-    def __init__(self, scene: SceneSpec, position_std: float = 0.005) -> None:
-        self.scene = scene
-        self.position_std = float(position_std)
-
-    def object_names(self) -> tuple[str, ...]:
-        return tuple(o.name for o in self.scene.objects)
-
-    def object(self, name: str) -> ObjectBelief:
-        try:
-            o = self.scene.object(name)
-        except KeyError:
-            names = self.object_names()
-            raise KeyError(f"object '{name}' is not in the scene{did_you_mean(name, names)}; "
-                           f"objects: {', '.join(names)}") from None
-        return ObjectBelief(name=o.name, shape=o.shape, size=o.size, pose=o.pose,
-                            position_std=self.position_std, mass=o.mass, friction=o.friction)
-
-    def marker(self, name: str) -> MarkerSpec:
-        try:
-            return self.scene.marker(name)
-        except KeyError:
-            names = [m.name for m in self.scene.markers]
-            raise KeyError(f"marker '{name}' is not in the scene{did_you_mean(name, names)}; "
-                           f"markers: {', '.join(names)}") from None
-
-    def table_height(self) -> float:
-        return 0.0
