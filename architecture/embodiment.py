@@ -48,6 +48,7 @@ from forethought.architecture.interfaces import (
     WorkcellSpec,
 )
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import quat_from_rpy
 from forethought.architecture.urdf import (
     CONTINUOUS_DEFAULT_RANGE,
     MAX_MODEL_BYTES,
@@ -56,7 +57,6 @@ from forethought.architecture.urdf import (
     UrdfModel,
     _urdf_float,  # noqa: F401  (kept importable from here)
     file_limits,
-    quaternion_from_rpy,
     read_urdf,
     resolve_model_path,
     urdf_label,
@@ -83,7 +83,6 @@ __all__ = [
     "embodiment_summary",
     "file_limits",
     "load_embodiment",
-    "quaternion_from_rpy",
     "read_urdf",
     "resolve_model_path",
     "shipped_embodiments",
@@ -212,7 +211,7 @@ class _EmbodimentReader:
                     or fixed is None:
                 ok = False
                 continue
-            pose = Pose((position[0], position[1], position[2]), quaternion_from_rpy(rpy))
+            pose = Pose((position[0], position[1], position[2]), quat_from_rpy(rpy))
             out.append(ModelSpec(name, str(model_path), pose, fixed))
         return tuple(out) if ok and out else None
 

@@ -31,7 +31,9 @@ Conventions:
 * **Non-finite floats are written as the strings** ``"NaN"``, ``"Infinity"``
   and ``"-Infinity"``, so that every line is strict JSON (``allow_nan=False``)
   and no information is lost (``null`` could not tell NaN from infinity). The
-  reader leaves them as strings; :func:`json_float` turns one back into a float.
+  reader leaves them as strings; :func:`json_float` turns one back into a float
+  (both directions are :mod:`architecture.interfaces.json_floats`, shared with
+  the bus).
 * A trace without its ``episode_end`` is truncated (the process died); every
   complete line in it is still readable, and a torn last line is dropped
   (:func:`read_trace`).
@@ -41,7 +43,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import threading
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -51,6 +52,10 @@ from typing import IO, Any
 import numpy as np
 
 from forethought.architecture.interfaces.errors import Diagnostic, InputError
+
+# json_float is the trace reader's way back from "NaN"/"Infinity" to floats.
+from forethought.architecture.interfaces.json_floats import float_to_json
+from forethought.architecture.interfaces.json_floats import json_float as json_float
 
 TRACE_FORMAT = "1"
 
@@ -74,9 +79,6 @@ REQUIRED_FIELDS: Mapping[str, tuple[str, ...]] = {
 RESERVED_FIELDS = ("event", "seq")
 WALL_PREFIX = "wall"
 
-_NON_FINITE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
-
-
 def to_json(value: Any, where: str = "") -> Any:
     """``value`` as plain JSON data (dict, list, str, int, float, bool, None).
 
@@ -90,10 +92,7 @@ def to_json(value: Any, where: str = "") -> Any:
     if isinstance(value, int | np.integer):
         return int(value)
     if isinstance(value, float | np.floating):
-        x = float(value)
-        if math.isfinite(x):
-            return x
-        return "NaN" if math.isnan(x) else ("Infinity" if x > 0 else "-Infinity")
+        return float_to_json(float(value))
     if isinstance(value, np.ndarray):
         return to_json(value.tolist(), where)
     if isinstance(value, Mapping):
@@ -119,16 +118,6 @@ def to_json(value: Any, where: str = "") -> Any:
     raise TypeError(f"trace field {where or '<top>'}: cannot write a value of type "
                     f"{type(value).__name__} as JSON; convert it to numbers, strings, lists "
                     "or dicts")
-
-
-def json_float(value: Any) -> float:
-    """A float read back from a trace: numbers as they are, ``"NaN"``/``"Infinity"``/
-    ``"-Infinity"`` as the non-finite floats they stand for."""
-    if isinstance(value, str) and value in _NON_FINITE:
-        return _NON_FINITE[value]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError(f"expected a number or 'NaN'/'Infinity'/'-Infinity', got {value!r}")
-    return float(value)
 
 
 class TraceWriter:

@@ -3,22 +3,19 @@
 Forethought reads only what it checks an embodiment config against
 (:class:`UrdfModel`): joint names, types, parent and child links, and limits.
 Parsing refuses DTDs, entities and network access. :func:`file_limits` states
-the URDF defaults for limits a file leaves out; :func:`quaternion_from_rpy`
-turns URDF-convention roll, pitch, yaw into a quaternion.
+the URDF defaults for limits a file leaves out. (URDF-convention roll, pitch,
+yaw become a quaternion by ``architecture.interfaces.geometry.quat_from_rpy``.)
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from lxml import etree
-
-from forethought.architecture.interfaces import Quat
 
 PYBULLET_DATA_PREFIX = "pybullet_data:"
 MAX_MODEL_BYTES = 20_000_000
@@ -159,25 +156,3 @@ def file_limits(j: UrdfJoint) -> dict[str, tuple[float | None, float | None, boo
 def urdf_label(model: UrdfModel) -> str:
     """A short name of a model file for messages, e.g. ``franka_panda/panda.urdf``."""
     return "/".join(model.path.parts[-2:])
-
-
-def quaternion_from_rpy(rpy: Sequence[float]) -> Quat:
-    """Unit quaternion ``(x, y, z, w)`` of roll, pitch, yaw (rad) about fixed x, y, z.
-
-    Same convention as URDF and ``pybullet.getQuaternionFromEuler``:
-    ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
-
-    Parameters
-    ----------
-    rpy : sequence of 3 floats, rad.
-
-    Returns
-    -------
-    tuple of 4 floats, the quaternion (x, y, z, w).
-    """
-    r, p, y = (0.5 * float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return (float(sr * cp * cy - cr * sp * sy),
-            float(cr * sp * cy + sr * cp * sy),
-            float(cr * cp * sy - sr * sp * cy),
-            float(cr * cp * cy + sr * sp * sy))

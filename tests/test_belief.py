@@ -25,9 +25,10 @@ from forethought.architecture.interfaces import (
     SkillResult,
     WorldInterface,
 )
+from forethought.architecture.interfaces.geometry import quat_multiply
 from forethought.simulator.physics import PhysicsWorld
 from forethought.world_model import BeliefWorld, Tolerances, collect_signals, compare, update_belief
-from forethought.world_model.belief import compose_pose, quat_multiply, relative_pose
+from forethought.world_model.belief import compose_pose, relative_pose
 
 CUBE = ObjectSpec("cube", "box", (0.05, 0.05, 0.05), 0.1, 1.0, Pose((0.1, 0.0, 0.025)))
 SCENE = SceneSpec(objects=(CUBE,), markers=(MarkerSpec("goal", Pose((0.1, 0.25, 0.0))),))

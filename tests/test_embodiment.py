@@ -18,11 +18,11 @@ from forethought.architecture.embodiment import (
     CONTINUOUS_DEFAULT_RANGE,
     embodiment_summary,
     load_embodiment,
-    quaternion_from_rpy,
     shipped_embodiments,
 )
 from forethought.architecture.interfaces import ControllerSpec, EmbodimentSpec
 from forethought.architecture.interfaces.errors import EmbodimentError, InputError
+from forethought.architecture.interfaces.geometry import quat_from_rpy
 
 PANDA_TOML = Path(__file__).resolve().parent.parent / "architecture" / "embodiments" / "panda.toml"
 PANDA_URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
@@ -213,10 +213,10 @@ def test_substitutions_are_tuples_of_skill_names(tmp_path: Path) -> None:
     assert "regrasp = place then reach then haptic_grasp" in embodiment_summary(spec)
 
 
-def test_quaternion_from_rpy_matches_pybullet() -> None:
+def test_quat_from_rpy_matches_pybullet() -> None:
     rng = np.random.default_rng(7)
     for rpy in rng.uniform(-math.pi, math.pi, size=(20, 3)):
-        q = quaternion_from_rpy(rpy)
+        q = quat_from_rpy(rpy)
         ref = pybullet.getQuaternionFromEuler(list(rpy))
         # q and -q are the same rotation
         assert min(np.abs(np.subtract(q, ref)).max(), np.abs(np.add(q, ref)).max()) < 1e-12

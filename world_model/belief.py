@@ -41,6 +41,7 @@ from forethought.architecture.interfaces import (
     SkillResult,
 )
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import quat_conjugate, quat_multiply, quat_rotate
 from forethought.world_model.signals import collect_signals
 
 if TYPE_CHECKING:
@@ -56,30 +57,6 @@ WIDTH_REST_SPEED = 1e-3
 
 
 # --------------------------------------------------------------------------- pose maths
-
-
-def quat_multiply(a: ArrayLike, b: ArrayLike) -> np.ndarray:
-    """Hamilton product ``a * b`` of two (x, y, z, w) quaternions, (4,)."""
-    ax, ay, az, aw = (float(v) for v in np.asarray(a, dtype=float))
-    bx, by, bz, bw = (float(v) for v in np.asarray(b, dtype=float))
-    return np.array([
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ])
-
-
-def quat_conjugate(q: ArrayLike) -> np.ndarray:
-    """Inverse of a unit (x, y, z, w) quaternion, (4,)."""
-    x, y, z, w = (float(v) for v in np.asarray(q, dtype=float))
-    return np.array([-x, -y, -z, w])
-
-
-def quat_rotate(q: ArrayLike, v: ArrayLike) -> np.ndarray:
-    """Rotate the vector ``v`` (3,) by the unit quaternion ``q`` (x, y, z, w), (3,)."""
-    p = np.append(np.asarray(v, dtype=float), 0.0)
-    return quat_multiply(quat_multiply(q, p), quat_conjugate(q))[:3]
 
 
 def relative_pose(frame: Pose, pose: Pose) -> Pose:
@@ -254,9 +231,6 @@ class BeliefWorld:
     def set_mass(self, name: str, mass: float) -> None:
         """Believed mass of ``name``, kg (> 0)."""
         self.physics.set_object_dynamics(name, mass=mass)
-
-    def set_friction(self, name: str, friction: float) -> None:
-        self.physics.set_object_dynamics(name, friction=friction)
 
     def remove(self, name: str) -> None:
         """The object is not there: take it out of the belief's physics."""

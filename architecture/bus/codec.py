@@ -20,8 +20,9 @@ Arrays are JSON lists of numbers, in the joint order of the embodiment's
 
 Non-finite numbers. Standard JSON has no NaN or infinity, so a non-finite
 float is written as one of the strings ``"NaN"``, ``"Infinity"``,
-``"-Infinity"``, and every float field reads those strings (and Python's
-bare ``NaN``/``Infinity`` tokens) back as the float. Encoding and decoding
+``"-Infinity"`` (:mod:`architecture.interfaces.json_floats`, as in the
+trace), and every float field reads those strings (and Python's bare
+``NaN``/``Infinity`` tokens) back as the float. Encoding and decoding
 are faithful: a command holding NaN arrives holding NaN, and it is the robot
 node's command checks (the control arbitrator) that reject it, with a
 ``rejected`` error reply. Finite floats round-trip exactly (shortest repr).
@@ -34,7 +35,6 @@ path and what was expected.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -57,10 +57,9 @@ from forethought.architecture.interfaces.errors import (
     RuntimeFault,
     did_you_mean,
 )
+from forethought.architecture.interfaces.json_floats import NON_FINITE, float_to_json
 
 ENCODING = "application/json"
-
-_NONFINITE_IN = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 
 
 # --------------------------------------------------------------------------- raw JSON
@@ -108,7 +107,7 @@ def _default(obj: Any) -> Any:
 def _plain(obj: Any) -> Any:
     """``obj`` as plain JSON types with non-finite floats spelled as strings."""
     if isinstance(obj, float | np.floating):
-        return _enc_float(float(obj))
+        return float_to_json(float(obj))
     if isinstance(obj, Mapping):
         return {str(k): _plain(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -118,17 +117,11 @@ def _plain(obj: Any) -> Any:
     return _plain(_default(obj))
 
 
-def _enc_float(x: float) -> float | str:
-    if math.isfinite(x):
-        return x
-    return "NaN" if math.isnan(x) else ("Infinity" if x > 0 else "-Infinity")
-
-
 def _enc_vec(values: Any) -> list[Any]:
     arr = np.asarray(values, dtype=float).ravel()
     if np.isfinite(arr).all():
         return arr.tolist()
-    return [_enc_float(x) for x in arr.tolist()]
+    return [float_to_json(x) for x in arr.tolist()]
 
 
 # --------------------------------------------------------------------------- strict readers
@@ -160,9 +153,9 @@ def _num(v: Any, where: str, path: str) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float | str):
         raise _fail(where, path, "a number", v)
     if isinstance(v, str):
-        if v not in _NONFINITE_IN:
+        if v not in NON_FINITE:
             raise _fail(where, path, "a number (or 'NaN', 'Infinity', '-Infinity')", v)
-        return _NONFINITE_IN[v]
+        return NON_FINITE[v]
     return float(v)
 
 
@@ -207,7 +200,7 @@ def pose_from_dict(d: Any, where: str, path: str = "pose") -> Pose:
 
 def state_to_dict(state: RobotState) -> dict[str, Any]:
     return {
-        "time": _enc_float(float(state.time)),
+        "time": float_to_json(float(state.time)),
         "arms": {
             name: {
                 "q": _enc_vec(a.q),
@@ -219,9 +212,9 @@ def state_to_dict(state: RobotState) -> dict[str, Any]:
         },
         "grippers": {
             name: {
-                "width": _enc_float(float(g.width)),
-                "velocity": _enc_float(float(g.velocity)),
-                "effort": _enc_float(float(g.effort)),
+                "width": float_to_json(float(g.width)),
+                "velocity": float_to_json(float(g.velocity)),
+                "effort": float_to_json(float(g.effort)),
                 "tactile": _enc_vec(g.tactile),
             }
             for name, g in state.grippers.items()
@@ -268,9 +261,9 @@ def command_to_dict(command: RobotCommand | None) -> dict[str, Any] | None:
         },
         "grippers": {
             name: {
-                "width": _enc_float(float(g.width)),
-                "speed": _enc_float(float(g.speed)),
-                "force": _enc_float(float(g.force)),
+                "width": float_to_json(float(g.width)),
+                "speed": float_to_json(float(g.speed)),
+                "force": float_to_json(float(g.force)),
             }
             for name, g in command.grippers.items()
         },
@@ -327,7 +320,7 @@ def observation_to_dict(obs: ObjectObservation) -> dict[str, Any]:
         "name": obs.name,
         "visible": bool(obs.visible),
         "pose": None if obs.pose is None else pose_to_dict(obs.pose),
-        "position_std": _enc_float(float(obs.position_std)),
+        "position_std": float_to_json(float(obs.position_std)),
     }
 
 

@@ -1,9 +1,11 @@
 """Small geometry every room shares: gravity, rotations, object extents, the command rate limit.
 
 Pure functions and constants only (numpy, no PyBullet), so skills, the
-simulator and the world model compute these the same way and cannot drift
-apart: the command rate limit a skill plans for is the one the robot's
-control arbitrator enforces. SI units; quaternions ``(x, y, z, w)``.
+simulator, the world model and the config loaders compute these the same way
+and cannot drift apart: the command rate limit a skill plans for is the one
+the robot's control arbitrator enforces, and a roll-pitch-yaw in a task file
+becomes the same quaternion as one in an embodiment file. SI units;
+quaternions ``(x, y, z, w)``, scalar last.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
     from forethought.architecture.interfaces import ArmSpec, ControllerSpec
@@ -50,6 +53,82 @@ def quat_to_matrix(q: Sequence[float] | np.ndarray) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def quat_from_rpy(rpy: Sequence[float]) -> tuple[float, float, float, float]:
+    """Quaternion of roll, pitch, yaw about the fixed x, y, z axes (URDF's ``rpy``).
+
+    The rotation is ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``, the convention of
+    URDF and of ``pybullet.getQuaternionFromEuler``.
+
+    Parameters
+    ----------
+    rpy : sequence of 3 float
+        Roll, pitch, yaw in rad, applied in that order about the world axes.
+
+    Returns
+    -------
+    tuple of float
+        (4,) unit quaternion ``(x, y, z, w)`` with ``w >= 0`` (q and -q are the
+        same rotation; one of them is picked so that results compare equal).
+    """
+    r, p, y = (0.5 * float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    q = (float(sr * cp * cy - cr * sp * sy),
+         float(cr * sp * cy + sr * cp * sy),
+         float(cr * cp * sy - sr * sp * cy),
+         float(cr * cp * cy + sr * sp * sy))
+    if q[3] < 0.0:
+        return (-q[0], -q[1], -q[2], -q[3])
+    return q
+
+
+def quat_multiply(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """Hamilton product ``a * b`` of two ``(x, y, z, w)`` quaternions.
+
+    Parameters
+    ----------
+    a, b : (4,) array_like
+        Quaternions, scalar last; ``a * b`` rotates by ``b`` first, then ``a``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (4,) the product, not renormalised.
+    """
+    ax, ay, az, aw = (float(v) for v in np.asarray(a, dtype=float))
+    bx, by, bz, bw = (float(v) for v in np.asarray(b, dtype=float))
+    return np.array([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ])
+
+
+def quat_conjugate(q: ArrayLike) -> np.ndarray:
+    """Conjugate of an ``(x, y, z, w)`` quaternion: the inverse rotation of a unit one, (4,)."""
+    x, y, z, w = (float(v) for v in np.asarray(q, dtype=float))
+    return np.array([-x, -y, -z, w])
+
+
+def quat_rotate(q: ArrayLike, v: ArrayLike) -> np.ndarray:
+    """Rotate a vector by a unit quaternion: ``q * (v, 0) * q^-1``.
+
+    Parameters
+    ----------
+    q : (4,) array_like
+        Unit quaternion ``(x, y, z, w)``.
+    v : (3,) array_like
+        The vector, in any unit.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3,) the rotated vector, in the unit of ``v``.
+    """
+    p = np.append(np.asarray(v, dtype=float), 0.0)
+    return quat_multiply(quat_multiply(q, p), quat_conjugate(q))[:3]
 
 
 #: How many numbers ``ObjectSpec.size`` holds per shape, and what they are.

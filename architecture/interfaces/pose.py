@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -22,9 +20,3 @@ class Pose:
     def as_dict(self) -> dict[str, list[float]]:
         return {"position": list(self.position), "orientation": list(self.orientation)}
 
-    @staticmethod
-    def from_dict(d: Mapping[str, Any]) -> Pose:
-        p = d["position"]
-        o = d.get("orientation", IDENTITY_QUAT)
-        return Pose((float(p[0]), float(p[1]), float(p[2])),
-                    (float(o[0]), float(o[1]), float(o[2]), float(o[3])))

@@ -12,9 +12,8 @@ from __future__ import annotations
 import math
 import re
 
-import numpy as np
-
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import quat_from_rpy
 
 NUMBER_RE = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 INTEGER_RE = re.compile(r"[+-]?[0-9]+")
@@ -94,33 +93,9 @@ def parse_vec3(text: str) -> tuple[float, float, float]:
 
 
 def rpy_to_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """Quaternion of the rotation R = Rz(yaw) Ry(pitch) Rx(roll) (URDF's fixed-axis rpy).
-
-    Parameters
-    ----------
-    roll, pitch, yaw : float
-        Rotations in rad about the fixed world x, y and z axes, applied in that order.
-
-    Returns
-    -------
-    tuple of float, shape (4,)
-        Unit quaternion ``(x, y, z, w)`` with ``w >= 0``.
-    """
-    half = 0.5 * np.array([roll, pitch, yaw], dtype=float)
-    cr, cp, cy = np.cos(half)
-    sr, sp, sy = np.sin(half)
-    q = np.array(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ]
-    )
-    q /= np.linalg.norm(q)
-    if q[3] < 0.0:  # q and -q are the same rotation; pick one so results compare equal
-        q = -q
-    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+    """Quaternion ``(x, y, z, w)``, ``w >= 0``, of URDF's fixed-axis rpy: one implementation,
+    :func:`architecture.interfaces.geometry.quat_from_rpy`."""
+    return quat_from_rpy((roll, pitch, yaw))
 
 
 def short(text: str, limit: int = 40) -> str:
