@@ -1,4 +1,10 @@
-"""The "real world" stand-in: PyBullet ground truth, sensors, actuators, the robot node."""
+"""The simulator: the PyBullet engine both worlds run and the "real world" built on it.
+
+The engine (world, sensors, control arbitrator, grasp tuning) serves the
+belief as well; the ground truth and its perturbation scenarios are the
+simulator's alone. Serving a world on the bus is the bus's job
+(``architecture.bus.server``).
+"""
 
 from forethought.simulator.quiet import quiet_c_output
 

@@ -133,11 +133,9 @@ def assert_states_equal(a: RobotState, b: RobotState) -> None:
         assert np.array_equal(np.array(ga.tactile), np.array(gb.tactile), equal_nan=True)
 
 
-def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseException | None]:
-    """Run ``fn`` on a thread; return (finished within ``bound`` s, result, exception).
-
-    A guard so that a regression that hangs fails the test instead of the suite.
-    """
+def start_call(fn: Callable[[], Any]) -> tuple[threading.Thread, dict[str, Any]]:
+    """Start ``fn`` on a daemon thread; return the thread and a dict that gets
+    ``"result"`` or ``"error"`` (the exception) when ``fn`` ends."""
     out: dict[str, Any] = {}
 
     def target() -> None:
@@ -148,6 +146,15 @@ def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseExc
 
     t = threading.Thread(target=target, daemon=True)
     t.start()
+    return t, out
+
+
+def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseException | None]:
+    """Run ``fn`` on a thread; return (finished within ``bound`` s, result, exception).
+
+    A guard so that a regression that hangs fails the test instead of the suite.
+    """
+    t, out = start_call(fn)
     t.join(bound)
     return not t.is_alive(), out.get("result"), out.get("error")
 

@@ -15,6 +15,7 @@ from bus_support import (
     assert_states_equal,
     make_mock,
     run_bounded,
+    start_call,
 )
 
 from forethought.architecture.bus import Bus, RemoteRobot, episode_events, robot_keys
@@ -174,23 +175,13 @@ def _close_node_session_during_a_step(node_bus: Bus, client_bus: Bus) -> None:
     RobotNode(node_bus, robot, name="slow").start()
     remote = RemoteRobot(client_bus, "slow", timeout=10.0)
     node_bus.close_timeout = 0.3  # its worker is stuck in the robot; don't wait long for it
-    result: dict[str, BaseException | None] = {}
-
-    def call() -> None:
-        try:
-            remote.step(None)
-            result["error"] = None
-        except BaseException as exc:
-            result["error"] = exc
-
-    caller = threading.Thread(target=call, daemon=True)
-    caller.start()
+    caller, result = start_call(lambda: remote.step(None))
     assert robot.entered.wait(BOUND)
     assert run_bounded(node_bus.close, BOUND)[0]
     caller.join(BOUND)
     robot.release.set()
     assert not caller.is_alive(), "a step in progress hung after the node went away"
-    assert isinstance(result["error"], BusError)
+    assert isinstance(result.get("error"), BusError)
     assert "robot node 'slow' is gone" in str(result["error"])
 
 

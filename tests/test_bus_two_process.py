@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bus_support import assert_states_equal, make_mock, run_bounded
+from bus_support import assert_states_equal, make_mock, run_bounded, start_call
 
 from forethought.architecture.bus import Bus, RemoteRobot
 from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
@@ -101,23 +101,13 @@ def test_drive_then_sigkill_is_noticed() -> None:
 def test_sigkill_during_a_step_ends_the_call() -> None:
     with node_process("--step-delay", "30") as (proc, endpoint, lines), client(endpoint) as bus:
         remote = RemoteRobot(bus, "remote", timeout=30.0)
-        out: dict[str, BaseException | None] = {}
-
-        def call() -> None:
-            try:
-                remote.step(None)
-                out["error"] = None
-            except BaseException as exc:
-                out["error"] = exc
-
-        caller = threading.Thread(target=call, daemon=True)
-        caller.start()
+        caller, out = start_call(lambda: remote.step(None))
         assert json.loads(lines.get(timeout=START_BOUND)) == {"stepping": True}
         assert caller.is_alive()  # the node's robot is asleep inside this step
         proc.send_signal(signal.SIGKILL)
         caller.join(GONE_BOUND)
         assert not caller.is_alive(), "a step in progress hung after SIGKILL"
-        assert isinstance(out["error"], BusError)
+        assert isinstance(out.get("error"), BusError)
         assert "robot node 'remote' is gone" in str(out["error"])
 
 
