@@ -14,6 +14,8 @@ import-linter stands on):
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -143,3 +145,21 @@ def test_contract_forbids_every_upper_architecture_module(
         f"pyproject.toml [tool.importlinter] contract '{name}': add {', '.join(missing)} "
         "to its forbidden_modules, or make it part of interfaces or bus"
     )
+
+
+def test_the_interfaces_and_their_mocks_load_without_pybullet_or_zenoh() -> None:
+    # What the contract says statically, checked at run time in a fresh interpreter:
+    # a test or a driver can use the interfaces and the mock robot without the engines.
+    code = (
+        "import sys\n"
+        "import forethought.architecture.interfaces.mock_robot\n"
+        "import forethought.architecture.interfaces.mock_world\n"
+        "import forethought.architecture.interfaces.geometry\n"
+        "import forethought.architecture.interfaces.json_floats\n"
+        "loaded = sorted(m for m in ('pybullet', 'zenoh', 'pinocchio', 'casadi') "
+        "if m in sys.modules)\n"
+        "print(','.join(loaded))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=60)
+    assert out.stdout.strip() == "", f"the interfaces loaded {out.stdout.strip()}"
