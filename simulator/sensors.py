@@ -30,10 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from forethought.architecture.interfaces.geometry import (  # quat_to_matrix re-exported
-    GRAVITY,
-    quat_to_matrix,
-)
+from forethought.architecture.interfaces.geometry import GRAVITY, quat_to_matrix
 
 if TYPE_CHECKING:
     from forethought.simulator.scene_builder import ArmHandles, GripperHandles

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -14,6 +15,10 @@ from forethought.architecture.interfaces import ControllerSpec
 from forethought.architecture.interfaces.geometry import (
     max_joint_steps,
     object_half_extents,
+    quat_conjugate,
+    quat_from_rpy,
+    quat_multiply,
+    quat_rotate,
     quat_to_matrix,
 )
 
@@ -69,3 +74,23 @@ def test_max_joint_steps_is_the_smaller_of_the_velocity_step_and_the_cap() -> No
     tight = replace(loose, max_joint_step=1e-3)
     assert max_joint_steps(ARM, tight) == (1e-3,) * len(ARM.joints)
     assert isinstance(max_joint_steps(ARM, tight), tuple)
+
+
+def test_quat_from_rpy_picks_the_quaternion_with_w_at_least_zero() -> None:
+    # yaw 3 pi / 2: the half-angle formula gives w = cos(3 pi / 4) < 0, the same rotation as -q.
+    q = quat_from_rpy((0.0, 0.0, 1.5 * math.pi))
+    h = math.sqrt(0.5)
+    np.testing.assert_allclose(q, (0.0, 0.0, -h, h), atol=1e-12)
+    assert q[3] >= 0.0
+
+
+def test_quat_rotate_and_multiply_compose_rotations() -> None:
+    quarter_z = quat_from_rpy((0.0, 0.0, 0.5 * math.pi))
+    np.testing.assert_allclose(quat_rotate(quarter_z, (1.0, 0.0, 0.0)), (0.0, 1.0, 0.0),
+                               atol=1e-12)
+    half_z = quat_multiply(quarter_z, quarter_z)
+    np.testing.assert_allclose(quat_rotate(half_z, (1.0, 2.0, 3.0)), (-1.0, -2.0, 3.0),
+                               atol=1e-12)
+    np.testing.assert_allclose(quat_multiply(quarter_z, quat_conjugate(quarter_z)),
+                               (0.0, 0.0, 0.0, 1.0), atol=1e-12)
+

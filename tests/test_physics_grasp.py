@@ -11,8 +11,8 @@ import pytest
 from _panda_spec import cube, move_tip, panda_spec, periods
 
 from forethought.architecture.interfaces import GripperCommand, RobotCommand, RobotState, SceneSpec
+from forethought.architecture.interfaces.geometry import quat_to_matrix
 from forethought.simulator.physics import PhysicsWorld
-from forethought.simulator.sensors import quat_to_matrix
 
 SPEC = panda_spec()
 G = 9.81

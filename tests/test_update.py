@@ -22,9 +22,9 @@ from forethought.architecture.interfaces import (
     SceneSpec,
     Surprise,
 )
+from forethought.architecture.interfaces.geometry import GRAVITY
 from forethought.world_model.belief import BeliefWorld
 from forethought.world_model.update import (
-    GRAVITY,
     MIN_MASS,
     fuse_position,
     grow_std,

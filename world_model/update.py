@@ -55,7 +55,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from forethought.architecture.interfaces import Surprise
-from forethought.architecture.interfaces.geometry import GRAVITY  # m/s^2; tests import it from here
+from forethought.architecture.interfaces.geometry import GRAVITY
 from forethought.world_model.signals import OUTCOME, SKILL_PREFIX, channel
 
 if TYPE_CHECKING:

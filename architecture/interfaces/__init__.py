@@ -1,7 +1,7 @@
 """The seams of Forethought: data types and protocols every room may import.
 
-This module imports nothing from the other rooms, nor PyBullet, nor zenoh
-(DESIGN.md, "Rooms"). It defines:
+This package imports nothing from the other rooms, nor PyBullet, nor zenoh
+(DESIGN.md, "Rooms"; the import contract in pyproject.toml checks it). It defines:
 
 * the scene a task declares (:class:`ObjectSpec`, :class:`MarkerSpec`, :class:`SceneSpec`),
 * the embodiment a config file describes (:class:`EmbodimentSpec` and its parts),
@@ -18,7 +18,11 @@ of the table top, z up.
 
 Each group lives in its own submodule (``pose``, ``scene``, ``scenario``,
 ``robot_spec``, ``robot``, ``world``, ``skill``, ``surprise``, ``condition``);
-import the names from this package, which re-exports them all.
+import the names from this package, which re-exports them all. Imported from
+their own modules instead: the error hierarchy (``errors``), shared geometry
+(``geometry``), the JSON spelling of non-finite floats (``json_floats``), and
+the test seams that implement the interfaces (``mock_robot.MockRobot``,
+``mock_world.SceneWorld``).
 """
 
 from forethought.architecture.interfaces.condition import Condition, ConditionKind
@@ -54,7 +58,6 @@ from forethought.architecture.interfaces.skill import (
     ParamType,
     SkillResult,
     SkillSpec,
-    _Required,  # noqa: F401  (kept importable from here, as before the split)
 )
 from forethought.architecture.interfaces.surprise import Surprise
 from forethought.architecture.interfaces.world import ObjectBelief, WorldInterface
