@@ -38,7 +38,7 @@ from forethought.architecture.bus.session import Bus, Publisher, Service, Token
 from forethought.architecture.interfaces import RobotInterface
 from forethought.architecture.interfaces.errors import BusError, ForethoughtError
 
-log = logging.getLogger("forethought.sim.node")
+log = logging.getLogger("forethought.bus.server")
 
 NODE_KIND = "forethought-sim"
 
