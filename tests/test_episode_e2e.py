@@ -113,9 +113,17 @@ def _start_sim(*extra: str) -> tuple[subprocess.Popen, str]:
             endpoint = m.group(1)
             break
     if endpoint is None:
-        proc.kill()
+        _stop_sim(proc, signal.SIGKILL)
         pytest.fail("the sim process did not report its endpoint")
     return proc, endpoint
+
+
+def _stop_sim(proc: subprocess.Popen, sig: int = signal.SIGTERM) -> None:
+    """Signal the sim process, wait for it and close its pipe (unclosed, it warns)."""
+    proc.send_signal(sig)
+    proc.wait(timeout=10)
+    assert proc.stdout is not None
+    proc.stdout.close()
 
 
 def test_two_processes_give_the_same_episode_as_one(tmp_path):
@@ -129,8 +137,7 @@ def test_two_processes_give_the_same_episode_as_one(tmp_path):
                        "--connect", endpoint, "--trace", str(two), "--quiet")
         assert code == 0
     finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=10)
+        _stop_sim(proc)
     assert strip_wall(events(one)) == strip_wall(events(two))
 
 
@@ -150,8 +157,7 @@ def test_robot_node_killed_mid_episode_ends_in_fault_with_trace(tmp_path):
         if trace.exists() and '"prediction"' in trace.read_text():
             break
         worker.join(timeout=0.05)
-    proc.kill()
-    proc.wait(timeout=10)
+    _stop_sim(proc, signal.SIGKILL)
     worker.join(timeout=15)
     assert not worker.is_alive(), "the episode hung after its robot node died"
     assert result["code"] == 3
@@ -209,8 +215,7 @@ def test_connecting_to_a_node_of_another_episode_is_refused(tmp_path, capsys):
                        "--connect", endpoint, "--trace", str(tmp_path / "t.jsonl"), "--quiet")
         err = capsys.readouterr().err
     finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=10)
+        _stop_sim(proc)
     assert code == 2
     assert "the robot node serves scenario 'heavy_object', this run expects 'nominal'" in err
     assert "the robot node serves seed 3, this run expects 4" in err
