@@ -43,11 +43,11 @@ from forethought.architecture.interfaces import (
     WorkcellSpec,
 )
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import quat_from_rpy
 from forethought.architecture.urdf import (
     UrdfJoint,
     UrdfModel,
     file_limits,
-    quaternion_from_rpy,
     read_urdf,
     resolve_model_path,
     urdf_label,
@@ -186,7 +186,7 @@ class _EmbodimentReader:
                     or fixed is None:
                 ok = False
                 continue
-            pose = Pose((position[0], position[1], position[2]), quaternion_from_rpy(rpy))
+            pose = Pose((position[0], position[1], position[2]), quat_from_rpy(rpy))
             out.append(ModelSpec(name, str(model_path), pose, fixed))
         return tuple(out) if ok and out else None
 

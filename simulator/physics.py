@@ -23,15 +23,17 @@ Determinism: a fresh world given the same command sequence gives bit-identical
 states, and :meth:`PhysicsWorld.restore` continues bit-identically
 (tests/test_physics_world.py). The noise generator is not part of a snapshot.
 
-The contact queries (:meth:`PhysicsWorld.contacts`, :meth:`PhysicsWorld.held_objects`)
-live in :mod:`simulator.contacts`, the snapshots (:meth:`PhysicsWorld.save`,
-``restore``, ``discard``, ``snapshot``) in :mod:`simulator.snapshots`; both as
-mixins of :class:`PhysicsWorld`.
+The world is split by concept into mixins of :class:`PhysicsWorld`: object
+truth access, edits and pushes (:meth:`PhysicsWorld.object_pose`,
+``set_object_dynamics``, ``remove_object``, ``apply_push``, ...) in
+:mod:`simulator.objects`, the contact queries (:meth:`PhysicsWorld.contacts`,
+``held_objects``) in :mod:`simulator.contacts`, the snapshots
+(:meth:`PhysicsWorld.save`, ``restore``, ``discard``, ``snapshot``) in
+:mod:`simulator.snapshots`; the record of one object is
+:class:`simulator.bodies.ObjectBody`.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 import pybullet
@@ -55,7 +57,9 @@ from forethought.simulator.arbitrator import (
     send_arm_targets,
     send_gripper_command,
 )
-from forethought.simulator.contacts import TOUCH_DISTANCE, ContactsMixin  # noqa: F401  (importable here)
+from forethought.simulator.bodies import ObjectBody
+from forethought.simulator.contacts import ContactsMixin
+from forethought.simulator.objects import ObjectsMixin
 from forethought.simulator.quiet import quiet_c_output
 from forethought.simulator.scene_builder import (
     ArmHandles,
@@ -86,14 +90,6 @@ VISION_STD_FLOOR = 1e-3
 PARK_DEPTH = 10.0
 
 
-@dataclass
-class _Object:
-    name: str
-    body: int
-    mass: float  # kg, restored when a removed object comes back
-    park: tuple[float, float, float]
-
-
 def _copy_state(state: RobotState, time: float) -> RobotState:
     """A copy the caller may change without touching the cached reading."""
     return RobotState(
@@ -110,7 +106,7 @@ def _copy_state(state: RobotState, time: float) -> RobotState:
     )
 
 
-class PhysicsWorld(ContactsMixin, SnapshotsMixin):
+class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
     """One PyBullet world: table, robot, objects, markers; a RobotInterface.
 
     Parameters
@@ -168,7 +164,7 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
         self._closed = False
         self._physics_dt = embodiment.controller.physics_dt
         self._substeps = embodiment.controller.control_substeps
-        self._objects: dict[str, _Object] = {}
+        self._objects: dict[str, ObjectBody] = {}
         self._by_body: dict[int, str] = {}
         self._removed: set[str] = set()
         self._pushes: list[tuple[int, Push]] = []
@@ -211,7 +207,7 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
                 )
             body = build_object(self.client, spec)
             park = (0.0, 0.0, -PARK_DEPTH - k)
-            self._objects[spec.name] = _Object(spec.name, body, spec.mass, park)
+            self._objects[spec.name] = ObjectBody(spec.name, body, spec.mass, park)
             self._by_body[body] = spec.name
         self.markers = {m.name: build_marker(self.client, m) for m in scene.markers}
         for name, arm in self._arms.items():
@@ -310,83 +306,6 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
             seen = Pose((float(p[0]), float(p[1]), float(p[2])), pose.orientation)
             out[name] = ObjectObservation(name, True, seen, max(std, VISION_STD_FLOOR))
         return out
-
-    # ------------------------------------------------------------------ truth access: objects
-
-    def object_names(self) -> tuple[str, ...]:
-        """Names of the objects present (declared and not removed), in scene order."""
-        return tuple(n for n in self._objects if n not in self._removed)
-
-    def _object(self, name: str) -> _Object:
-        obj = self._objects.get(name)
-        if obj is None or name in self._removed:
-            state = "was removed" if obj is not None else "is not in the scene"
-            raise KeyError(f"object '{name}' {state}{did_you_mean(name, self.object_names())}")
-        return obj
-
-    def _pose_of(self, body: int) -> Pose:
-        p, o = self.client.getBasePositionAndOrientation(body)
-        return Pose((p[0], p[1], p[2]), (o[0], o[1], o[2], o[3]))
-
-    def object_pose(self, name: str) -> Pose:
-        return self._pose_of(self._object(name).body)
-
-    def object_velocity(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Linear (m/s) and angular (rad/s) velocity, world frame, each (3,)."""
-        v, w = self.client.getBaseVelocity(self._object(name).body)
-        return np.array(v), np.array(w)
-
-    def set_object_pose(self, name: str, pose: Pose) -> None:
-        """Teleport an object and zero its velocity."""
-        body = self._object(name).body
-        self.client.resetBasePositionAndOrientation(body, pose.position, pose.orientation)
-        self.client.resetBaseVelocity(body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        self._raw = None
-        self._period_contacts = None
-
-    def set_object_dynamics(
-        self, name: str, *, mass: float | None = None, friction: float | None = None
-    ) -> None:
-        """Change an object's mass (kg, > 0) and/or lateral friction (>= 0); not in snapshots."""
-        obj = self._object(name)
-        if mass is not None:
-            if not np.isfinite(mass) or mass <= 0.0:
-                raise ValueError(f"set_object_dynamics('{name}'): mass must be > 0 kg, got {mass}")
-            self.client.changeDynamics(obj.body, -1, mass=float(mass))
-            obj.mass = float(mass)
-        if friction is not None:
-            if not np.isfinite(friction) or friction < 0.0:
-                raise ValueError(
-                    f"set_object_dynamics('{name}'): friction must be >= 0, got {friction}"
-                )
-            self.client.changeDynamics(obj.body, -1, lateralFriction=float(friction))
-
-    def object_dynamics(self, name: str) -> tuple[float, float]:
-        """(mass kg, lateral friction) of an object."""
-        info = self.client.getDynamicsInfo(self._object(name).body, -1)
-        return float(info[0]), float(info[1])
-
-    def remove_object(self, name: str) -> None:
-        """Take an object out of the world: parked far below, static, colliding with nothing.
-
-        It stays in :meth:`observe_objects` as invisible. Snapshots taken before
-        the removal bring it back on :meth:`restore`.
-        """
-        obj = self._object(name)
-        self._removed.add(name)
-        self._park(obj)
-        self._raw = None
-        self._period_contacts = None
-
-    def _park(self, obj: _Object) -> None:
-        self.client.resetBasePositionAndOrientation(obj.body, obj.park, (0.0, 0.0, 0.0, 1.0))
-        self.client.resetBaseVelocity(obj.body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        self.client.changeDynamics(obj.body, -1, mass=0.0)
-        self.client.setCollisionFilterGroupMask(obj.body, -1, 0, 0)
-
-    def _unpark(self, obj: _Object) -> None:
-        self.client.changeDynamics(obj.body, -1, mass=obj.mass)
-        self.client.setCollisionFilterGroupMask(obj.body, -1, 1, -1)
 
     # ------------------------------------------------------------------ truth access: robot
 
@@ -501,30 +420,6 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
         self._raw = RawReading(arms, grippers)
         return self._raw
 
-    # ------------------------------------------------------------------ pushes
-
-    def apply_push(self, push: Push) -> None:
-        """Schedule ``push``: its force acts at the object's centre in [time, time + duration)."""
-        if push.object not in self._objects:
-            raise InputError(
-                f"push: unknown object '{push.object}'{did_you_mean(push.object, self._objects)}"
-            )
-        if not (np.isfinite(push.force).all() and np.isfinite(push.time) and push.duration > 0.0):
-            raise InputError(
-                f"push on '{push.object}': force and time must be finite and duration "
-                f"> 0, got force {push.force}, time {push.time}, duration {push.duration}"
-            )
-        self._pushes.append((self._objects[push.object].body, push))
-
-    def _apply_pushes(self) -> None:
-        if not self._pushes:
-            return
-        t = self.time
-        for body, p in self._pushes:
-            if p.time <= t < p.time + p.duration and self._by_body[body] not in self._removed:
-                pos, _ = self.client.getBasePositionAndOrientation(body)
-                self.client.applyExternalForce(body, -1, p.force, pos, pybullet.WORLD_FRAME)
-
     def close(self) -> None:
         """Disconnect the client (idempotent)."""
         if not self._closed:
@@ -537,9 +432,5 @@ class PhysicsWorld(ContactsMixin, SnapshotsMixin):
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-# Names from before the split into simulator.contacts and simulator.snapshots.
-_Raw = RawReading
-_Saved = SavedState
 
 __all__ = ["PhysicsWorld"]

@@ -32,7 +32,7 @@ from forethought.architecture.interfaces import (
     RobotState,
 )
 from forethought.architecture.interfaces.errors import CommandRejected
-from forethought.skills.testing import MockRobot
+from forethought.architecture.interfaces.mock_robot import MockRobot
 
 
 def toy_embodiment() -> EmbodimentSpec:
@@ -133,11 +133,9 @@ def assert_states_equal(a: RobotState, b: RobotState) -> None:
         assert np.array_equal(np.array(ga.tactile), np.array(gb.tactile), equal_nan=True)
 
 
-def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseException | None]:
-    """Run ``fn`` on a thread; return (finished within ``bound`` s, result, exception).
-
-    A guard so that a regression that hangs fails the test instead of the suite.
-    """
+def start_call(fn: Callable[[], Any]) -> tuple[threading.Thread, dict[str, Any]]:
+    """Start ``fn`` on a daemon thread; return the thread and a dict that gets
+    ``"result"`` or ``"error"`` (the exception) when ``fn`` ends."""
     out: dict[str, Any] = {}
 
     def target() -> None:
@@ -148,12 +146,21 @@ def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseExc
 
     t = threading.Thread(target=target, daemon=True)
     t.start()
+    return t, out
+
+
+def run_bounded(fn: Callable[[], Any], bound: float) -> tuple[bool, Any, BaseException | None]:
+    """Run ``fn`` on a thread; return (finished within ``bound`` s, result, exception).
+
+    A guard so that a regression that hangs fails the test instead of the suite.
+    """
+    t, out = start_call(fn)
     t.join(bound)
     return not t.is_alive(), out.get("result"), out.get("error")
 
 
 def _main(argv: list[str]) -> int:
-    from forethought.simulator.node import serve_robot
+    from forethought.architecture.bus.server import serve_robot
 
     p = argparse.ArgumentParser()
     p.add_argument("--listen", action="append", default=[])
