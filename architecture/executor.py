@@ -247,7 +247,7 @@ class Episode:
             surprises: list[Surprise] = []
             if pred is not None:
                 surprises = compare(cs.path, pred.signals, observed, self.tolerances,
-                                    beliefs=self.belief)
+                                    beliefs=self.belief, signals=cs.spec.signals)
                 self.belief.adopt(pred)
             self.sink("outcome", path=cs.path, outcome=result.outcome, skipped=False,
                       message=result.message, duration=result.duration, signals=observed)

@@ -8,7 +8,12 @@ declares a static :class:`~architecture.interfaces.SkillSpec` and implements
   keep running for one more control period, or :class:`Done` to finish;
 * ``on_halt()`` (optional): called when the framework stops the skill early
   (timeout, fault) so it can leave the robot in a safe command;
-* ``signals()`` (optional): skill-specific signals to compare with a prediction.
+* ``signals()`` (optional): the skill's signals at the end, every one of them
+  declared in ``spec.signals`` (:class:`~architecture.interfaces.SignalSpec`).
+
+The skill's parameters arrive once, typed, as ``self.params``
+(:class:`~architecture.interfaces.Params`: ``self.params.duration`` is a
+float, ``self.params.offset`` a numpy array, defaults filled in).
 
 :func:`run_skill` drives this loop against any
 :class:`~architecture.interfaces.RobotInterface`: the belief robot when
@@ -20,13 +25,15 @@ GRASP rule that the simulated robot runs the real control logic, seed 003
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
 from forethought.architecture.interfaces import (
+    TIMED_OUT,
     EmbodimentSpec,
+    Params,
     RobotCommand,
     RobotInterface,
     RobotState,
@@ -34,6 +41,7 @@ from forethought.architecture.interfaces import (
     SkillSpec,
     WorldInterface,
 )
+from forethought.architecture.interfaces.errors import SkillError
 
 
 @dataclass(frozen=True)
@@ -59,7 +67,6 @@ class SkillContext:
     kinematics: Mapping[str, Any]
     rng: np.random.Generator
     path: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def control_dt(self) -> float:
@@ -67,12 +74,17 @@ class SkillContext:
 
 
 class Skill:
-    """Base class of every skill. Subclasses set ``spec`` and implement ``step``."""
+    """Base class of every skill. Subclasses set ``spec`` and implement ``step``.
+
+    ``params`` are the state's parameter values as the task loader typed them
+    (name -> value); they become :attr:`params`, a :class:`Params` checked
+    against ``spec.params`` with the defaults filled in.
+    """
 
     spec: ClassVar[SkillSpec]
 
     def __init__(self, params: Mapping[str, Any], ctx: SkillContext) -> None:
-        self.params = dict(params)
+        self.params = Params(self.spec, params)
         self.ctx = ctx
 
     def on_start(self, state: RobotState) -> None:
@@ -86,7 +98,7 @@ class Skill:
         return None
 
     def signals(self) -> dict[str, Any]:
-        """Skill-specific signals (channel -> float or list of floats) at the end."""
+        """The skill's signals at the end: declared name -> float or list of floats."""
         return {}
 
 
@@ -122,15 +134,13 @@ class SkillRunner:
         out = self.skill.step(state)
         if isinstance(out, Done):
             if out.outcome not in self.skill.spec.outcomes:
-                raise ValueError(
-                    f"skill '{self.skill.spec.name}' returned outcome '{out.outcome}', "
-                    f"expected one of {list(self.skill.spec.outcomes)}"
-                )
+                raise SkillError(f"returned outcome '{out.outcome}', expected one of "
+                                 f"{list(self.skill.spec.outcomes)}", skill=self.skill.spec.name)
             self.result = SkillResult(
                 outcome=out.outcome,
                 message=out.message,
                 duration=state.time - self._t0,
-                signals=self.skill.signals(),
+                signals=self._signals(),
             )
             return self.result
         if state.time - self._t0 >= self.timeout:
@@ -139,13 +149,25 @@ class SkillRunner:
                 outcome="failure",
                 message=f"{self.skill.spec.name}: timed out after {self.timeout:.2f} s (simulated)",
                 duration=self.state.time - self._t0,
-                signals={**self.skill.signals(), "timed_out": 1.0},
+                signals={**self._signals(), TIMED_OUT.name: 1.0},
             )
             return self.result
         if on_step is not None:
             on_step(state, out)
         self.state = self.robot.step(out)
         return None
+
+    def _signals(self) -> dict[str, Any]:
+        """The skill's signals; SkillError naming the skill for any its spec does not declare."""
+        spec = self.skill.spec
+        out = self.skill.signals()
+        declared = [s.name for s in spec.signals]
+        undeclared = [k for k in out if k not in declared]
+        if undeclared:
+            raise SkillError(f"returned undeclared signal(s) {undeclared}; declare each in "
+                             f"the spec's signals=(SignalSpec(name, kind, unit, doc), ...) "
+                             f"(declared: {', '.join(declared) or 'none'})", skill=spec.name)
+        return out
 
     def halt(self) -> None:
         """Stop the skill early: its ``on_halt`` command (if any) is sent once."""

@@ -241,6 +241,14 @@ class ArmKinematics:
         return IkResult(q, ep, er, max_iterations, False)
 
 
+def tip_error(kin: ArmKinematics, q: np.ndarray, position: np.ndarray,
+              rotation: np.ndarray | None = None) -> tuple[float, float]:
+    """Position (m) and rotation (rad) error of the tip at ``q`` against a target."""
+    p, r = kin.fk(q)
+    er = 0.0 if rotation is None else float(np.linalg.norm(rotation_error(rotation, r)))
+    return float(np.linalg.norm(np.asarray(position) - p)), er
+
+
 def carried_mass(model: pin.Model, joint: str) -> float:
     """Mass (kg) of everything a joint carries: the links of its subtree, per the model file.
 

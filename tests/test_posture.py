@@ -9,8 +9,8 @@ import pytest
 from skills_support import panda, random_q
 
 from forethought.skills.kinematics import kinematics_for
-from forethought.skills.library.common import clearance_bounds, path_clearance
 from forethought.skills.motion import JointTrajectory
+from forethought.skills.planning import clearance_bounds, path_clearance
 from forethought.skills.posture import grasp_rotation, solver_for, symbolic_frames
 
 

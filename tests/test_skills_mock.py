@@ -11,7 +11,7 @@ from forethought.architecture.interfaces.geometry import max_joint_steps
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
-from forethought.skills.library.common import clearance_bounds
+from forethought.skills.planning import clearance_bounds
 from forethought.skills.testing import MockRobot, SceneWorld
 
 G = 9.81

@@ -6,7 +6,8 @@ The predict / act / perceive cycle of one state (docs/world-model.md)::
     prediction = belief.predict(lambda r: run_skill(skill, r), [arm])    # fork, run, restore
     result = run_skill(skill, robot)                                      # act
     observed = collect_signals(robot, result, [arm])                      # perceive
-    surprises = compare(state, prediction.signals, observed, tolerances, beliefs=belief)
+    surprises = compare(state, prediction.signals, observed, tolerances, beliefs=belief,
+                        signals=skill.spec.signals)
     belief.adopt(prediction)                      # the predicted end state is the prior
     events = update_belief(belief, observed, surprises)
 
@@ -16,7 +17,6 @@ its :class:`~simulator.physics.PhysicsWorld` when it is constructed.
 
 from forethought.world_model.belief import BeliefWorld, Prediction
 from forethought.world_model.compare import (
-    DEFAULT_SKILL_KINDS,
     ModelFloors,
     Tolerances,
     compare,
@@ -42,7 +42,6 @@ from forethought.world_model.update import (
 )
 
 __all__ = [
-    "DEFAULT_SKILL_KINDS",
     "BeliefWorld",
     "ModelFloors",
     "Prediction",

@@ -28,34 +28,29 @@ Surprise levels (seed 003, fig. 3.1; DESIGN.md "Predict, act, perceive"):
 
 A channel raises at most one surprise, the highest level that applies.
 Channels the prediction or the perception lacks are not compared, nor are
-``skill:`` keys without a kind in :attr:`Tolerances.skill_kinds`, nor
-channels listed in :attr:`Tolerances.ignored`.
+channels listed in :attr:`Tolerances.ignored`. A ``skill:<name>`` channel is
+compared by the kind and in the unit its skill declares
+(:class:`~architecture.interfaces.SignalSpec`, passed to :func:`compare` as
+``signals``); a signal of kind ``recorded``, or not declared, is not compared.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal, Protocol
+from typing import Any, Literal, Protocol, cast
 
 import numpy as np
 
-from forethought.architecture.interfaces import EmbodimentSpec, Surprise
+from forethought.architecture.interfaces import EmbodimentSpec, SignalSpec, Surprise
 from forethought.world_model.signals import DURATION, OUTCOME, SKILL_PREFIX, split_channel
 
+#: The kinds a channel is compared as (every :data:`~architecture.interfaces.SignalKind`
+#: but ``recorded``).
 Kind = Literal["position", "tip", "force", "tactile", "width", "load", "duration"]
 
-#: What each known ``skill:<key>`` signal measures; keys not listed are not compared.
-DEFAULT_SKILL_KINDS: Mapping[str, Kind] = {
-    "load": "load",  # N, weight of the held object measured by lift
-    "grasp_width": "width",  # m, gripper width when both fingers touched (haptic_grasp)
-    "grip_force": "tactile",  # N, mean tactile reading at the end of haptic_grasp
-    "tip_error": "tip",  # m, final tip position error of reach, lift, retreat
-    "planned_duration": "duration",  # s, of reach's planned trajectory
-}
-
-#: Channel kind -> unit, for messages.
+#: Channel kind -> unit of the sensor channels, for messages (a skill's signal has its own).
 UNITS: Mapping[str, str] = {
     "position": "m", "tip": "m", "force": "N", "tactile": "N", "width": "m", "load": "N",
     "duration": "s",
@@ -109,7 +104,6 @@ class Tolerances:
     k: float = 4.0
     far: float = 0.15  # m, beyond this an object position is level 3
     contact_threshold: float = 1.0  # N, a tactile reading at least this means contact
-    skill_kinds: Mapping[str, Kind] = field(default_factory=lambda: dict(DEFAULT_SKILL_KINDS))
     #: Channels not compared: exact names ("wrist_force:arm") or kinds ("wrist_force").
     ignored: frozenset[str] = frozenset()
 
@@ -176,12 +170,20 @@ class Tolerances:
         raise ValueError(
             f"Tolerances.of_kind: unknown kind '{kind}', expected one of {sorted(UNITS)}")
 
-    def kind_of(self, channel: str) -> Kind | None:
-        """The kind a numeric channel is compared as, or None when it is not compared."""
+    def kind_of(self, channel: str,
+                signals: Mapping[str, SignalSpec] | None = None) -> Kind | None:
+        """The kind a numeric channel is compared as, or None when it is not compared.
+
+        ``signals`` are the declared signals of the state's skill by name (a
+        ``skill:<name>`` channel takes its kind from them).
+        """
         if channel == DURATION:
             return "duration"
         if channel.startswith(SKILL_PREFIX):
-            return self.skill_kinds.get(channel[len(SKILL_PREFIX):])
+            spec = (signals or {}).get(channel[len(SKILL_PREFIX):])
+            if spec is None or not spec.compared:
+                return None
+            return cast(Kind, spec.kind)  # every compared SignalKind is a Kind
         kind, _ = split_channel(channel)
         return {
             "object_position": "position",
@@ -249,6 +251,7 @@ def compare(
     tol: Tolerances,
     *,
     beliefs: HasPositionStds | None = None,
+    signals: Iterable[SignalSpec] = (),
 ) -> list[Surprise]:
     """Surprises of one state: every channel of ``observed`` that contradicts ``predicted``.
 
@@ -264,6 +267,9 @@ def compare(
     beliefs : optional
         The belief world: its current ``position_stds()`` replace
         ``tol.position_std`` (the uncertainty the prediction started from).
+    signals : iterable of SignalSpec
+        The declared signals of the state's skill (``SkillSpec.signals``): the
+        kind and unit each ``skill:<name>`` channel is compared in.
 
     Returns
     -------
@@ -272,17 +278,19 @@ def compare(
     """
     if beliefs is not None:
         tol = tol.with_position_std(beliefs.position_stds())
+    declared = {s.name: s for s in signals}
     out: list[Surprise] = []
     for ch in sorted(set(predicted) & set(observed)):
         if ch in tol.ignored or split_channel(ch)[0] in tol.ignored:
             continue
-        s = _compare_channel(state, ch, predicted[ch], observed[ch], tol)
+        s = _compare_channel(state, ch, predicted[ch], observed[ch], tol, declared)
         if s is not None:
             out.append(s)
     return out
 
 
-def _compare_channel(state: str, ch: str, exp: Any, obs: Any, tol: Tolerances) -> Surprise | None:
+def _compare_channel(state: str, ch: str, exp: Any, obs: Any, tol: Tolerances,
+                     declared: Mapping[str, SignalSpec]) -> Surprise | None:
     kind, name = split_channel(ch)
     if ch == OUTCOME:
         if str(exp) == str(obs):
@@ -295,7 +303,7 @@ def _compare_channel(state: str, ch: str, exp: Any, obs: Any, tol: Tolerances) -
         what = "missing: predicted visible, not observed" if exp else \
             "unexpected: observed, believed absent"
         return Surprise(state, 3, ch, bool(exp), bool(obs), 1.0, 0.0, f"object '{name}' {what}")
-    k = tol.kind_of(ch)
+    k = tol.kind_of(ch, declared)
     if k is None:
         return None
     if kind == "object_position":
@@ -331,7 +339,7 @@ def _compare_channel(state: str, ch: str, exp: Any, obs: Any, tol: Tolerances) -
     t = tol.of_kind(k, float(np.linalg.norm(np.asarray(exp, dtype=float))))
     if mag <= t:
         return None
-    unit = UNITS[k]
+    unit = declared[name].unit if ch.startswith(SKILL_PREFIX) else UNITS[k]
     return Surprise(state, 1, ch, exp, obs, mag, t,
                     f"{ch}: observed {_fmt(obs)} {unit}, predicted {_fmt(exp)} {unit} "
                     f"(difference {mag:.4g} > {t:.4g} {unit})")

@@ -8,7 +8,8 @@ This module imports nothing from the other rooms, nor PyBullet, nor zenoh
 * hidden differences between belief and reality (:class:`Scenario`),
 * the robot interface (:class:`RobotState`, :class:`RobotCommand`, :class:`RobotInterface`),
 * the world interface (:class:`ObjectBelief`, :class:`WorldInterface`),
-* skill specs (:class:`ParamSpec`, :class:`SkillSpec`) and results (:class:`SkillResult`),
+* skill specs (:class:`ParamSpec`, :class:`SignalSpec`, :class:`SkillSpec`), typed
+  parameters (:class:`Params`) and results (:class:`SkillResult`),
 * surprise events (:class:`Surprise`),
 * declarative task conditions (:class:`Condition`).
 
@@ -49,9 +50,15 @@ from forethought.architecture.interfaces.scenario import (
 )
 from forethought.architecture.interfaces.scene import MarkerSpec, ObjectSpec, SceneSpec, Shape
 from forethought.architecture.interfaces.skill import (
+    RECORDED,
     REQUIRED,
+    SIGNAL_KINDS,
+    TIMED_OUT,
+    Params,
     ParamSpec,
     ParamType,
+    SignalKind,
+    SignalSpec,
     SkillResult,
     SkillSpec,
     _Required,  # noqa: F401  (kept importable from here, as before the split)
@@ -61,7 +68,10 @@ from forethought.architecture.interfaces.world import ObjectBelief, WorldInterfa
 
 __all__ = [
     "IDENTITY_QUAT",
+    "RECORDED",
     "REQUIRED",
+    "SIGNAL_KINDS",
+    "TIMED_OUT",
     "ArmCommand",
     "ArmSpec",
     "ArmState",
@@ -80,6 +90,7 @@ __all__ = [
     "ObjectSpec",
     "ParamSpec",
     "ParamType",
+    "Params",
     "Pose",
     "Push",
     "Quat",
@@ -90,6 +101,8 @@ __all__ = [
     "SceneSpec",
     "SensorNoise",
     "Shape",
+    "SignalKind",
+    "SignalSpec",
     "SkillResult",
     "SkillSpec",
     "Surprise",

@@ -1,11 +1,37 @@
-"""Skill specs (:class:`ParamSpec`, :class:`SkillSpec`) and results (:class:`SkillResult`)."""
+"""Skill specs and what passes through a skill's ports.
+
+* :class:`ParamSpec`: one input port, a parameter with a type, unit and default;
+* :class:`SignalSpec`: one output port, a signal the skill reports with its
+  comparison kind and unit;
+* :class:`SkillSpec`: everything a skill declares statically, at class level;
+* :class:`Params`: the typed parameters one skill run receives, built once
+  from the task loader's values;
+* :class:`SkillResult`: how one run ended and the signals it reported.
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from forethought.architecture.interfaces.errors import SkillError, did_you_mean
 
 ParamType = Literal["float", "int", "bool", "str", "object", "marker", "target", "hand", "vec3"]
+
+#: How a signal is compared with its prediction (``world_model.compare``): each kind has
+#: its tolerance model. ``recorded`` signals go into the trace and are never compared.
+SignalKind = Literal["position", "tip", "force", "tactile", "width", "load", "duration",
+                     "recorded"]
+SIGNAL_KINDS: tuple[str, ...] = get_args(SignalKind)
+#: The kind of signals that are recorded in the trace but not compared.
+RECORDED: SignalKind = "recorded"
+
+#: Parameter types whose value is a name (of a scene object or marker, or a hand role).
+NAME_TYPES = ("str", "object", "marker", "target", "hand")
 
 
 class _Required:
@@ -39,20 +65,53 @@ class ParamSpec:
 
 
 @dataclass(frozen=True)
+class SignalSpec:
+    """One signal a skill reports at the end of a run (an output port).
+
+    ``kind`` says how the signal is compared with its prediction: one of the
+    comparison kinds of ``world_model.compare`` (``position``, ``tip``,
+    ``force``, ``tactile``, ``width``, ``load``, ``duration``), each with its
+    own tolerance, or :data:`RECORDED` for a signal that goes into the trace
+    and is not compared. ``unit`` is what surprise messages print.
+    """
+
+    name: str
+    kind: SignalKind
+    unit: str = ""
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in SIGNAL_KINDS:
+            raise ValueError(f"signal '{self.name}': unknown kind '{self.kind}'"
+                             f"{did_you_mean(self.kind, SIGNAL_KINDS)}; expected one of "
+                             f"{', '.join(SIGNAL_KINDS)}")
+
+    @property
+    def compared(self) -> bool:
+        return self.kind != RECORDED
+
+
+#: Signal the framework adds to every run that it stopped at the skill's timeout.
+TIMED_OUT = SignalSpec("timed_out", RECORDED, "",
+                       "1.0 when the framework stopped the skill at its timeout")
+
+
+@dataclass(frozen=True)
 class SkillSpec:
     """What a skill declares statically, at class level.
 
-    ``needs`` are embodiment capabilities (for example ``"arms>=1"``,
-    ``"gripper:parallel"``, ``"tactile"``, ``"wrist_wrench"``); ``promises``
-    are condition names it makes true on success; ``outcomes`` always include
-    ``success`` and ``failure``.
+    ``params`` are its inputs, ``signals`` every signal its ``signals()`` may
+    return (a signal not declared is an error); ``needs`` are embodiment
+    capabilities (for example ``"arms>=1"``, ``"gripper:parallel"``,
+    ``"tactile"``, ``"wrist_wrench"``); ``outcomes`` always include
+    ``success`` and ``failure``; ``timeout`` is in s of simulated time.
     """
 
     name: str
     doc: str
     params: tuple[ParamSpec, ...]
+    signals: tuple[SignalSpec, ...] = ()
     needs: frozenset[str] = frozenset()
-    promises: tuple[str, ...] = ()
     outcomes: tuple[str, ...] = ("success", "failure")
     timeout: float = 10.0  # s of simulated time
 
@@ -62,20 +121,111 @@ class SkillSpec:
                 return p
         raise KeyError(name)
 
+    def signal(self, name: str) -> SignalSpec:
+        """The declared signal ``name`` (or the framework's ``timed_out``); KeyError if none."""
+        for s in (*self.signals, TIMED_OUT):
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+
+class Params:
+    """The typed parameters of one skill run: ``params.duration``, ``params.offset``, ...
+
+    Built once from the values the task loader parsed (or a test gives),
+    checked against the spec: every declared parameter is an attribute,
+    defaults filled in; ``float`` is a float, ``int`` an int, ``bool`` a bool,
+    ``vec3`` a read-only numpy array (3,), and the name types (``str``,
+    ``object``, ``marker``, ``target``, ``hand``) are strings. Nothing is
+    parsed here: a value of the wrong type, a missing required parameter or
+    an undeclared name raises :class:`~architecture.interfaces.errors.SkillError`
+    naming the skill. Reading an undeclared attribute raises AttributeError.
+    """
+
+    __slots__ = ("_spec", "_values")
+
+    def __init__(self, spec: SkillSpec, given: Mapping[str, Any]) -> None:
+        declared = [p.name for p in spec.params]
+        for name in given:
+            if name not in declared:
+                raise SkillError(f"no parameter '{name}'{did_you_mean(name, declared)}; its "
+                                 f"parameters are: {', '.join(declared) or 'none'}",
+                                 skill=spec.name)
+        values: dict[str, Any] = {}
+        for p in spec.params:
+            if p.name in given:
+                value = given[p.name]
+            elif p.required:
+                raise SkillError(f"required parameter '{p.name}' is missing", skill=spec.name)
+            else:
+                value = p.default
+            values[p.name] = _typed(spec, p, value)
+        object.__setattr__(self, "_spec", spec)
+        object.__setattr__(self, "_values", values)
+
+    def __getattr__(self, name: str) -> Any:
+        values: dict[str, Any] = object.__getattribute__(self, "_values")
+        try:
+            return values[name]
+        except KeyError:
+            spec: SkillSpec = object.__getattribute__(self, "_spec")
+            raise AttributeError(f"skill '{spec.name}' has no parameter '{name}'"
+                                 f"{did_you_mean(name, values)}") from None
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("Params are read-only")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Name -> typed value, in the spec's order (vec3 as arrays)."""
+        return dict(self._values)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k}={v!r}" for k, v in self._values.items())
+        return f"Params({self._spec.name}: {inner})"
+
+
+def _typed(spec: SkillSpec, p: ParamSpec, value: Any) -> Any:
+    """``value`` as parameter ``p`` holds it; SkillError when it has another type."""
+    def bad(expected: str) -> SkillError:
+        return SkillError(f"parameter '{p.name}' ({p.type}): expected {expected}, got "
+                          f"{value!r}", skill=spec.name)
+
+    if p.type == "bool":
+        if isinstance(value, bool | np.bool_):
+            return bool(value)
+        raise bad("true or false")
+    if p.type in ("float", "int"):
+        integral = isinstance(value, int | np.integer)
+        if isinstance(value, bool | np.bool_) or not (integral or isinstance(value, float)):
+            raise bad("a number")
+        if p.type == "int":
+            if not integral:
+                raise bad("an integer")
+            return int(value)
+        return float(value)
+    if p.type == "vec3":
+        try:
+            v = np.array(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise bad("three numbers") from None
+        if isinstance(value, str) or v.shape != (3,) or not all(map(math.isfinite, v)):
+            raise bad("three finite numbers")
+        v.setflags(write=False)
+        return v
+    if not isinstance(value, str):
+        raise bad("a name")
+    return value
+
 
 @dataclass
 class SkillResult:
     """How one run of a skill ended and the signals to compare with a prediction.
 
-    ``signals`` maps a channel name to a float or a list of floats; see
-    ``world_model.compare`` for the channels and their tolerances.
+    ``signals`` maps a declared signal name (:attr:`SkillSpec.signals`) to a
+    float or a list of floats.
     """
 
     outcome: str
     message: str = ""
     duration: float = 0.0  # s, simulated
     signals: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def succeeded(self) -> bool:
-        return self.outcome == "success"

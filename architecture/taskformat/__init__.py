@@ -7,7 +7,10 @@ Public API::
     validate_files(paths, specs=None) -> list[Diagnostic]
 
 ``specs`` maps skill names to their :class:`~architecture.interfaces.SkillSpec`;
-``None`` means every registered skill (``skills.registry.specs()``). Loading
+``None`` means every registered skill (``skills.registry.specs()``, read when
+the task is loaded, so a skill registered before counts). The format itself
+(:mod:`.loader`, :mod:`.model`, ...) takes the specs as an argument and knows
+no skill; only this entry point asks the registry. Loading
 raises :class:`~architecture.interfaces.errors.TaskFormatError` whose
 ``diagnostics`` list every problem found, each with file, line and column.
 The format is described in ``docs/task-format.md`` and ``statemachines/task.xsd``.
@@ -15,7 +18,6 @@ The format is described in ``docs/task-format.md`` and ``statemachines/task.xsd`
 
 from __future__ import annotations
 
-import importlib
 import os
 from collections.abc import Iterable, Mapping
 
@@ -30,6 +32,7 @@ from forethought.architecture.taskformat.model import (
     Transition,
 )
 from forethought.architecture.taskformat.safe_xml import MAX_BYTES, MAX_DEPTH
+from forethought.skills import registry
 
 __all__ = [
     "FORMAT_VERSION",
@@ -50,11 +53,7 @@ PathLike = str | os.PathLike[str]
 
 
 def _registered_specs() -> dict[str, SkillSpec]:
-    # Imported on use: the task format needs the skills only when the caller asks
-    # for the registered ones (and type-checks without them).
-    registry = importlib.import_module("forethought.skills.registry")
-    specs: dict[str, SkillSpec] = registry.specs()
-    return specs
+    return registry.specs()
 
 
 def parse_task_bytes(data: bytes, filename: str,

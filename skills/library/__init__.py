@@ -1,9 +1,22 @@
-"""The shipped skills. Importing this package registers each of them (``@register``).
+"""The shipped skills, and the one list of them (:data:`SHIPPED`).
 
-Names, parameters, outcomes, needs and promises follow the skills contract
-(reach, haptic_grasp, lift, place, release, retreat); see each module.
+Each module holds one skill class (reach, haptic_grasp, lift, place, release,
+retreat), a plain class with its :class:`~architecture.interfaces.SkillSpec`.
+Importing them registers nothing: :mod:`skills.registry` registers the
+classes of :data:`SHIPPED`. A new shipped skill is one module plus one line here.
 """
 
-from forethought.skills.library import grasp, lift, place, reach, release, retreat
+from __future__ import annotations
 
-__all__ = ["grasp", "lift", "place", "reach", "release", "retreat"]
+from forethought.skills.base import Skill
+from forethought.skills.library.grasp import HapticGrasp
+from forethought.skills.library.lift import Lift
+from forethought.skills.library.place import Place
+from forethought.skills.library.reach import Reach
+from forethought.skills.library.release import Release
+from forethought.skills.library.retreat import Retreat
+
+#: Every skill Forethought ships, in the order ``forethought skills`` lists them.
+SHIPPED: tuple[type[Skill], ...] = (Reach, HapticGrasp, Lift, Place, Release, Retreat)
+
+__all__ = ["SHIPPED", "HapticGrasp", "Lift", "Place", "Reach", "Release", "Retreat"]

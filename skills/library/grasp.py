@@ -29,11 +29,13 @@ from forethought.architecture.interfaces import (
     ParamSpec,
     RobotCommand,
     RobotState,
+    SignalSpec,
     SkillSpec,
 )
 from forethought.skills.base import Done, Skill
-from forethought.skills.library.common import HAND_PARAM, gripper_of, param, tactile
-from forethought.skills.registry import register
+from forethought.skills.context import gripper_of
+from forethought.skills.ports import HAND_PARAM
+from forethought.skills.sensors import tactile
 
 #: Finger force (N) while closing, before contact.
 CLOSING_FORCE = 5.0
@@ -43,7 +45,6 @@ GRIP_SETTLE = 0.3
 EMPTY_MARGIN = 0.002
 
 
-@register
 class HapticGrasp(Skill):
     """Close on an object until both tactile fingers feel it, then grip (see module docstring)."""
 
@@ -59,17 +60,22 @@ class HapticGrasp(Skill):
                       "per-finger tactile threshold that means contact", minimum=0.0),
             HAND_PARAM,
         ),
+        signals=(
+            SignalSpec("grasp_width", "width", "m",
+                       "gripper width when every tactile finger first felt contact"),
+            SignalSpec("grip_force", "tactile", "N", "mean tactile reading at the end"),
+        ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
-        promises=("holding", "gripper_closed"),
         timeout=10.0,
     )
 
     def on_start(self, state: RobotState) -> None:
         g = gripper_of(self.ctx)
         self.gripper = g
-        self.speed = min(float(param(self.spec, self.params, "speed")), g.max_speed)
-        self.force = min(float(param(self.spec, self.params, "force")), g.max_force)
-        self.contact_force = float(param(self.spec, self.params, "contact_force"))
+        p = self.params
+        self.speed: float = min(p.speed, g.max_speed)
+        self.force: float = min(p.force, g.max_force)
+        self.contact_force: float = p.contact_force
         self.closing_force = min(max(CLOSING_FORCE, 2.0 * self.contact_force), g.max_force)
         width = state.grippers[self.ctx.arm].width
         self.deadline = state.time + max(width - g.min_width, 0.0) / max(self.speed, 1e-6) + 2.0

@@ -3,7 +3,7 @@
 The tip moves straight up along world z on a Cartesian minimum-jerk profile
 (seed 000 eq. 4 applied to the tip position), a few damped-least-squares
 iterations per control period keeping the start orientation, so the path
-stays vertical (:class:`~skills.library.common.VerticalMove`). The grip
+stays vertical (:class:`~skills.library.vertical.VerticalMove`). The grip
 command is left as haptic_grasp set it.
 
 1. hold still 0.2 s (the grip settles while the object still rests on the table);
@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from forethought.architecture.interfaces import ParamSpec, RobotState, SkillSpec
+from forethought.architecture.interfaces import ParamSpec, RobotState, SignalSpec, SkillSpec
 from forethought.architecture.interfaces.geometry import GRAVITY
-from forethought.skills.library.common import HAND_PARAM, VerticalMove, param
-from forethought.skills.registry import register
+from forethought.skills.library.vertical import VerticalMove
+from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 
 #: Time (s) the arm holds still before lifting, for the grip to settle.
 PRE_HOLD = 0.2
@@ -45,7 +45,6 @@ POST_HOLD = 0.3
 LOAD_WINDOW = 0.2
 
 
-@register
 class Lift(VerticalMove):
     """Lift a held object straight up and weigh it (see module docstring)."""
 
@@ -58,8 +57,12 @@ class Lift(VerticalMove):
             ParamSpec("duration", "float", "s", 1.5, "minimum-jerk movement time", minimum=0.1),
             HAND_PARAM,
         ),
+        signals=(
+            TIP_ERROR,
+            SignalSpec("load", "load", "N", "weight of the held object, from the wrist force "
+                       "after the lift"),
+        ),
         needs=frozenset({"arms>=1"}),
-        promises=("lifted",),
         timeout=10.0,
     )
     pre_hold = PRE_HOLD
@@ -69,8 +72,7 @@ class Lift(VerticalMove):
         # Watch the grip only where tactile fingers exist.
         grippers = state.grippers
         self.watch_grip = self.ctx.arm in grippers and bool(grippers[self.ctx.arm].tactile)
-        self._start(state, float(param(self.spec, self.params, "height")),
-                    float(param(self.spec, self.params, "duration")))
+        self._start(state, self.params.height, self.params.duration)
 
     def signals(self) -> dict[str, Any]:
         out = super().signals()

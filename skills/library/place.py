@@ -30,27 +30,22 @@ from typing import Any
 
 import numpy as np
 
-from forethought.architecture.interfaces import ParamSpec, RobotCommand, RobotState, SkillSpec
+from forethought.architecture.interfaces import (
+    ParamSpec,
+    RobotCommand,
+    RobotState,
+    SignalSpec,
+    SkillSpec,
+)
 from forethought.architecture.interfaces.geometry import GRAVITY, object_half_extents
 from forethought.skills.base import Done, Skill
-from forethought.skills.library.common import (
-    HAND_PARAM,
-    TABLE_MARGIN,
-    CartesianLine,
-    JointMotion,
-    MotionPlan,
-    arm_kinematics,
-    hold,
-    lookup_target,
-    max_step,
-    mean_recent,
-    param,
-    plan_to_pose,
-    tip_error,
-    wrist_force,
-)
+from forethought.skills.commanders import CartesianLine, JointMotion, hold
+from forethought.skills.context import arm_kinematics, lookup_target
+from forethought.skills.kinematics import tip_error
+from forethought.skills.planning import TABLE_MARGIN, MotionPlan, max_step, plan_to_pose
+from forethought.skills.ports import HAND_PARAM
 from forethought.skills.posture import grasp_rotation
-from forethought.skills.registry import register
+from forethought.skills.sensors import mean_recent, wrist_force
 
 #: Tip speed (m/s) of the approach to the start of lowering (its duration is at least 0.5 s).
 APPROACH_SPEED = 0.15
@@ -73,7 +68,6 @@ STOP_SETTLE = 0.1
 FORCE_WINDOW = 3
 
 
-@register
 class Place(Skill):
     """Lower the held object onto a target until the wrist feels touchdown (module docstring)."""
 
@@ -91,8 +85,12 @@ class Place(Skill):
                       "means touched down", minimum=0.0),
             HAND_PARAM,
         ),
+        signals=(
+            SignalSpec("touchdown_height", "recorded", "m", "tip height when touchdown was felt"),
+            SignalSpec("touchdown_force", "recorded", "N",
+                       "change of the vertical wrist force that meant touchdown"),
+        ),
         needs=frozenset({"arms>=1", "wrist_wrench"}),
-        promises=("at",),
         timeout=10.0,
     )
 
@@ -100,8 +98,9 @@ class Place(Skill):
         ctx, arm = self.ctx, self.ctx.arm
         self.kin = arm_kinematics(ctx)
         self.q_last = np.asarray(state.arms[arm].q, dtype=float).copy()
-        self.speed = max(float(param(self.spec, self.params, "speed")), 1e-4)
-        self.contact_force = float(param(self.spec, self.params, "contact_force"))
+        p = self.params
+        self.speed: float = max(p.speed, 1e-4)
+        self.contact_force: float = p.contact_force
         self.error: str | None = None
         self.phase = "approach"
         self.phase_start = state.time
@@ -118,8 +117,8 @@ class Place(Skill):
         self.relieved_at: float | None = None
         self.hand_alone = 0.0
         self.notes: list[str] = []
-        target = str(param(self.spec, self.params, "target"))
-        held_name = str(param(self.spec, self.params, "object"))
+        target: str = p.target
+        held_name: str = p.object
         try:
             pos_t, _, belief_t = lookup_target(ctx.world, target)
             held = ctx.world.object(held_name)
@@ -139,8 +138,7 @@ class Place(Skill):
                               f"'{held_name}': assumed grasped at its centre")
             offset = np.zeros(3)
         self.rest_tip = rest_centre + offset
-        self.top = self.rest_tip + np.array([0.0, 0.0, float(param(self.spec, self.params,
-                                                                   "clearance"))])
+        self.top = self.rest_tip + np.array([0.0, 0.0, p.clearance])
         self.rotation = grasp_rotation(float(np.arctan2(r_tip[1, 0], r_tip[0, 0])))
         distance = float(np.linalg.norm(self.top - tip))
         # The held object hangs below the tip: keep its bottom TABLE_MARGIN above the table.

@@ -38,29 +38,26 @@ from typing import Any
 
 import numpy as np
 
-from forethought.architecture.interfaces import ParamSpec, RobotCommand, RobotState, SkillSpec
-from forethought.skills.base import Done, Skill
-from forethought.skills.library.common import (
-    HAND_PARAM,
-    JointMotion,
-    MotionPlan,
-    arm_kinematics,
-    hold,
-    lookup_target,
-    param,
-    plan_to_pose,
-    tip_error,
-    vec3,
-    wrist_force,
+from forethought.architecture.interfaces import (
+    ParamSpec,
+    RobotCommand,
+    RobotState,
+    SignalSpec,
+    SkillSpec,
 )
+from forethought.skills.base import Done, Skill
+from forethought.skills.commanders import JointMotion, hold
+from forethought.skills.context import arm_kinematics, lookup_target
+from forethought.skills.kinematics import tip_error
+from forethought.skills.planning import MotionPlan, plan_to_pose
+from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 from forethought.skills.posture import grasp_rotation
-from forethought.skills.registry import register
+from forethought.skills.sensors import wrist_force
 
 #: Longest time (s) the final posture is held waiting for the tip to settle.
 SETTLE_TIME = 0.5
 
 
-@register
 class Reach(Skill):
     """Approach a target with the tip in a top-down grasp pose (see module docstring)."""
 
@@ -83,8 +80,16 @@ class Reach(Skill):
                       "for success", minimum=0.0),
             HAND_PARAM,
         ),
+        signals=(
+            TIP_ERROR,
+            SignalSpec("planned_duration", "duration", "s",
+                       "duration of the planned trajectory (lengthened to respect joint limits)"),
+            SignalSpec("lengthened", "recorded", "", "1.0 when the planner lengthened the "
+                       "movement, else 0.0"),
+            SignalSpec("bounce", "recorded", "", "1.0 when the plan has a bounce posture to "
+                       "clear the table, else 0.0"),
+        ),
         needs=frozenset({"arms>=1"}),
-        promises=(),
         outcomes=("success", "failure", "contact"),
         timeout=10.0,
     )
@@ -94,27 +99,26 @@ class Reach(Skill):
         self.kin = arm_kinematics(ctx)
         self.q_last = np.asarray(state.arms[arm].q, dtype=float).copy()
         self.f0 = wrist_force(state, arm)
-        self.guarded = bool(param(self.spec, self.params, "guarded"))
-        self.contact_force = float(param(self.spec, self.params, "contact_force"))
-        self.tolerance = float(param(self.spec, self.params, "tolerance"))
+        p = self.params
+        self.guarded: bool = p.guarded
+        self.contact_force: float = p.contact_force
+        self.tolerance: float = p.tolerance
         self.error: str | None = None
         self.motion: JointMotion | None = None
         self.plan: MotionPlan | None = None
         self.k = 0
         self.settle_start: float | None = None
         self.final_error = float("nan")
-        name = str(param(self.spec, self.params, "target"))
+        name: str = p.target
         try:
             target, yaw_t, _ = lookup_target(ctx.world, name)
         except KeyError as e:
             self.error = f"{ctx.path}: reach: {e.args[0]}"
             return
-        offset = vec3(param(self.spec, self.params, "offset"), "offset")
-        self.position = target + offset
-        self.rotation = grasp_rotation(yaw_t + float(param(self.spec, self.params, "yaw")))
-        duration = float(param(self.spec, self.params, "duration"))
+        self.position = target + p.offset
+        self.rotation = grasp_rotation(yaw_t + p.yaw)
         self.plan = plan_to_pose(ctx, self.kin, self.q_last, self.position, self.rotation,
-                                 duration, table_z=ctx.world.table_height())
+                                 p.duration, table_z=ctx.world.table_height())
         if self.plan.trajectory is None:
             self.error = f"{ctx.path}: reach '{name}': {self.plan.message}"
             return

@@ -19,11 +19,13 @@ from forethought.architecture.interfaces import (
     ParamSpec,
     RobotCommand,
     RobotState,
+    SignalSpec,
     SkillSpec,
 )
 from forethought.skills.base import Done, Skill
-from forethought.skills.library.common import HAND_PARAM, NO_CONTACT, gripper_of, param, tactile
-from forethought.skills.registry import register
+from forethought.skills.context import gripper_of
+from forethought.skills.ports import HAND_PARAM
+from forethought.skills.sensors import NO_CONTACT, tactile
 
 #: Width (m) short of the commanded width that counts as open.
 WIDTH_TOLERANCE = 0.005
@@ -31,7 +33,6 @@ WIDTH_TOLERANCE = 0.005
 SETTLE_TIME = 1.0
 
 
-@register
 class Release(Skill):
     """Open the gripper until it is open and touches nothing (see module docstring)."""
 
@@ -43,16 +44,15 @@ class Release(Skill):
             ParamSpec("speed", "float", "m/s", 0.1, "opening speed of the width", minimum=0.0),
             HAND_PARAM,
         ),
+        signals=(SignalSpec("final_width", "recorded", "m", "gripper width at the end"),),
         needs=frozenset({"gripper:parallel"}),
-        promises=(),
         timeout=10.0,
     )
 
     def on_start(self, state: RobotState) -> None:
         g = gripper_of(self.ctx)
-        self.width = min(max(float(param(self.spec, self.params, "width")), g.min_width),
-                         g.max_width)
-        self.speed = min(max(float(param(self.spec, self.params, "speed")), 1e-4), g.max_speed)
+        self.width: float = min(max(self.params.width, g.min_width), g.max_width)
+        self.speed: float = min(max(self.params.speed, 1e-4), g.max_speed)
         self.command = RobotCommand(grippers={self.ctx.arm: GripperCommand(
             width=self.width, speed=self.speed, force=g.max_force)})
         w0 = state.grippers[self.ctx.arm].width
