@@ -377,17 +377,18 @@ def check(
         def bad(msg: str, loc: Location = loc) -> None:
             problems.append(Diagnostic(loc.file, loc.line, loc.col, msg))
 
-        impl = embodiment.skills.get(state.skill)
+        impl = embodiment.implementation(state.skill)
         steps = embodiment.substitutions.get(state.skill)
-        direct = specs.get(impl) if impl is not None else None
+        direct = specs.get(impl)
         if steps and (direct is None or _unmet(direct, embodiment)):
             _check_substitution(path, state, steps, embodiment, specs, problems, resolved)
             continue
-        if impl is None:
+        if direct is None and state.skill not in embodiment.skills:
             bad(
                 f"state '{state.id}': embodiment '{embodiment.name}' has no implementation "
-                f"of skill '{state.skill}'{did_you_mean(state.skill, embodiment.skills)}; "
-                f"add it to [skills] in {embodiment.source}"
+                f"of skill '{state.skill}': no skill of that name is registered"
+                f"{did_you_mean(state.skill, specs)}; map it to one in [skills] in "
+                f"{embodiment.source}"
             )
             continue
         spec = direct

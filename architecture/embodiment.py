@@ -61,6 +61,7 @@ from forethought.architecture.urdf import (
     resolve_model_path,
     urdf_label,
 )
+from forethought.skills import registry
 
 FORMAT_VERSION = 1
 EMBODIMENTS_DIR = Path(__file__).resolve().parent / "embodiments"
@@ -507,13 +508,16 @@ class _EmbodimentReader:
     def str_table(self, data: Mapping[str, Any], key: str) -> dict[str, str] | None:
         """``roles`` (hand role -> declared arm) or ``skills`` (abstract -> implementation).
 
-        Skill names are only checked to be strings here; the compiler checks them
-        against the skill registry.
+        ``[roles]`` is required. ``[skills]`` lists only what differs from the
+        identity mapping (an abstract skill not in it runs the registered skill
+        of the same name, :meth:`EmbodimentSpec.implementation`); each value must
+        name a registered skill (one registered before the embodiment is loaded).
         """
         c = self.check
-        table = c.table(data, key, "", required=True)
+        table = c.table(data, key, "", required=key == "roles")
         if table is None:
             return None
+        known = registry.specs() if key == "skills" else {}
         out: dict[str, str] = {}
         for k in table:
             value = c.string(table, k, key)
@@ -522,6 +526,11 @@ class _EmbodimentReader:
             if key == "roles" and value not in self.arm_names:
                 c.error(f"{key}.{k}", f"arm '{value}' is not declared in [[arms]]"
                                       f"{did_you_mean(value, self.arm_names)}")
+                continue
+            if key == "skills" and value not in known:
+                c.error(f"{key}.{k}", f"'{value}' is not a registered skill"
+                                      f"{did_you_mean(value, known)}; registered: "
+                                      f"{', '.join(known)}")
                 continue
             out[k] = value
         if key == "roles" and not table:

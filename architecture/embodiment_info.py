@@ -41,8 +41,8 @@ def embodiment_summary(spec: EmbodimentSpec) -> str:
                      f"width {fmt_number(g.min_width)}-{fmt_number(g.max_width)} m, "
                      f"max {fmt_number(g.max_force)} N{tactile}")
     lines.append("  roles: " + ", ".join(f"{r} -> {a}" for r, a in spec.roles.items()))
-    lines.append("  skills: " + ", ".join(
-        k if k == v else f"{k} -> {v}" for k, v in spec.skills.items()))
+    lines.append("  skills: the registered skills by name" + "".join(
+        f", {k} -> {v}" for k, v in spec.skills.items() if k != v))
     if spec.substitutions:
         lines.append("  substitutions: " + "; ".join(
             f"{k} = {' then '.join(v)}" for k, v in spec.substitutions.items()))

@@ -22,6 +22,7 @@ from forethought.architecture.interfaces import (
     RobotInterface,
     SceneSpec,
     SensorNoise,
+    SignalSpec,
     SkillResult,
     WorldInterface,
 )
@@ -242,6 +243,10 @@ def test_pose_helpers_invert_each_other() -> None:
 # --------------------------------------------------------------------------- belief vs reality
 
 
+#: The signal the script reports, declared as a skill would (lift's kind and unit).
+LOAD = SignalSpec("load", "load", "N", "weight of the held object")
+
+
 def grasp_and_lift_script(belief: BeliefWorld) -> Callable[[RobotInterface], SkillResult]:
     """Fixed commands (computed once, so belief and reality get the same): close, lift 10 cm."""
     world = belief.physics
@@ -281,7 +286,8 @@ def perceive(belief: BeliefWorld, reality: PhysicsWorld, panda: EmbodimentSpec) 
     prediction = belief.predict(run, ["arm"])
     observed = collect_signals(reality, run(reality), ["arm"])
     surprises = compare("lift", prediction.signals,
-                        observed, Tolerances.from_embodiment(panda, belief.position_stds()))
+                        observed, Tolerances.from_embodiment(panda, belief.position_stds()),
+                        signals=(LOAD,))
     belief.adopt(prediction)
     belief.sync_robot(reality.read_state())
     update_belief(belief, observed, surprises)

@@ -62,8 +62,10 @@ def test_robot_without_gripper_cannot_grasp_or_release(tmp_path, capsys):
                for ln in err.strip().splitlines())
 
 
-def test_skill_the_robot_does_not_implement(tmp_path, capsys):
-    robot = variant(tmp_path, "noplace", (r'^place = "place"\n', ""))
+def test_skill_mapped_to_an_implementation_that_is_not_registered(tmp_path, capsys):
+    robot = variant(tmp_path, "noplace", (r"^\[controller\]", '[skills]\nplace = "plaec"\n\n'
+                                                               "[controller]"))
     assert main(["compile", "pick_and_place", "--embodiment", str(robot)]) == 2
-    err = capsys.readouterr().err
-    assert "state 'put_down': embodiment 'noplace' has no implementation of skill 'place'" in err
+    err = capsys.readouterr().err.strip()
+    assert re.fullmatch(rf"{re.escape(str(robot))}:\d+:\d+: skills\.place: 'plaec' is not a "
+                        r"registered skill \(did you mean 'place'\?\); registered: .*", err), err

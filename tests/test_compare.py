@@ -9,17 +9,30 @@ from typing import Any
 import numpy as np
 import pytest
 
-from forethought.architecture.interfaces import SensorNoise, Surprise
+from forethought.architecture.interfaces import SensorNoise, SignalSpec, Surprise
+from forethought.skills import registry
 from forethought.world_model.compare import (
     ModelFloors,
     Tolerances,
-    compare,
     difference_magnitude,
     max_level,
     unknown_contacts,
 )
+from forethought.world_model.compare import compare as compare_signals
 
 NOISE = SensorNoise(vision_position=0.002, joint_position=0.0, force=0.2)
+
+
+#: The declared signals of the shipped skills whose channels predicted_signals() holds.
+SIGNALS = {s.name: s for name in ("reach", "haptic_grasp", "lift")
+           for s in registry.get(name).spec.signals}
+
+
+def compare(state: str, predicted: dict[str, Any], observed: dict[str, Any], tol: Tolerances,
+            **kw: Any) -> list[Surprise]:
+    """``world_model.compare`` with the skill signals declared as the shipped skills do."""
+    return compare_signals(state, predicted, observed, tol, signals=SIGNALS.values(),
+                                  **kw)
 
 
 def tolerances(std: float = 0.005) -> Tolerances:
@@ -195,8 +208,10 @@ def test_tolerance_formula() -> None:
     assert tol.object_position("cube") == pytest.approx(expected)
     load_tol = 4.0 * math.sqrt(0.2**2 + (floors.load + floors.load_relative * 2.0) ** 2)
     assert tol.of_kind("load", 2.0) == pytest.approx(load_tol)
-    assert tol.kind_of("skill:load") == "load"
-    assert tol.kind_of("skill:unheard_of") is None
+    assert tol.kind_of("skill:load", SIGNALS) == "load"
+    assert tol.kind_of("skill:load") is None  # not declared: not compared
+    assert tol.kind_of("skill:lengthened", SIGNALS) is None  # declared as recorded
+    assert tol.kind_of("skill:unheard_of", SIGNALS) is None
     assert tol.kind_of("gripper_width:arm") == "width"
 
 
@@ -246,3 +261,25 @@ def test_ignored_channels_by_name_or_kind() -> None:
     assert channels(compare("s", pred, obs, by_kind)) == {"skill:load": 1}
     by_name = replace(tolerances(), ignored=frozenset({"skill:load"}))
     assert channels(compare("s", pred, obs, by_name)) == {"wrist_force:arm": 1}
+
+
+def test_a_skill_signal_is_compared_by_its_declared_kind_and_unit() -> None:
+    pred = {"skill:squeeze": 0.050}
+    obs = {"skill:squeeze": 0.060}
+    width = SignalSpec("squeeze", "width", "m", "width when squeezed")
+    (s,) = compare_signals("s", pred, obs, tolerances(), signals=[width])
+    assert (s.channel, s.level) == ("skill:squeeze", 1)
+    assert s.message.startswith("skill:squeeze: observed 0.06 m, predicted 0.05 m")
+    assert s.tolerance == pytest.approx(tolerances().of_kind("width"))
+    load = SignalSpec("squeeze", "load", "kgf", "the same number read as a load")
+    (s,) = compare_signals("s", {"skill:squeeze": 1.0}, {"skill:squeeze": 9.0},
+                                  tolerances(), signals=[load])
+    assert "observed 9 kgf, predicted 1 kgf" in s.message
+    recorded = SignalSpec("squeeze", "recorded", "m")
+    assert compare_signals("s", pred, obs, tolerances(), signals=[recorded]) == []
+    assert compare_signals("s", pred, obs, tolerances()) == []  # declared by no one
+
+
+def test_a_signal_kind_must_be_known() -> None:
+    with pytest.raises(ValueError, match="unknown kind 'widht' \\(did you mean 'width'\\?\\)"):
+        SignalSpec("squeeze", "widht", "m")  # type: ignore[arg-type]

@@ -38,8 +38,8 @@ def emb(caps=frozenset({"arms:1", "arms>=1", "tactile"}), skills=None) -> Embodi
     return EmbodimentSpec(
         name="robo", source="robo.toml", models=(ModelSpec("m", "/x.urdf", Pose((0, 0, 0))),),
         arms=(arm,), grippers=(grip,), roles={"primary": "arm"},
-        skills=skills if skills is not None else {"reach": "reach", "grasp": "grasp",
-                                                  "carry": "carry2"},
+        # Only what differs from the identity mapping: reach and grasp run by their names.
+        skills=skills if skills is not None else {"carry": "carry2"},
         capabilities=caps,
     )
 

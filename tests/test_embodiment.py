@@ -116,7 +116,8 @@ def test_shipped_panda_loads_with_limits_from_the_urdf() -> None:
     assert spec.capabilities == frozenset(
         {"arms:1", "arms>=1", "gripper:parallel", "tactile", "wrist_wrench"})
     assert dict(spec.roles) == {"primary": "arm"}
-    assert spec.skills["haptic_grasp"] == "haptic_grasp"
+    assert dict(spec.skills) == {}  # no [skills] table: every skill runs by its own name
+    assert spec.implementation("haptic_grasp") == "haptic_grasp"
     assert dict(spec.substitutions) == {}
     (model,) = spec.models
     assert Path(model.urdf) == PANDA_URDF and Path(model.urdf).is_absolute()
@@ -457,10 +458,20 @@ def test_duplicate_names(tmp_path: Path) -> None:
 
 
 def test_skills_and_substitutions_values(tmp_path: Path) -> None:
-    msgs = errors_of(tmp_path, edited(('lift = "lift"', "lift = 3"),
-                                      extra='\n[substitutions]\nregrasp = "place"\n'))
+    msgs = errors_of(tmp_path, edited(extra='\n[skills]\nlift = 3\nplace = "plaec"\n'
+                                            '\n[substitutions]\nregrasp = "place"\n'))
     assert has(msgs, "skills.lift", "expected a string, got an integer (3)")
+    assert has(msgs, "skills.place", "'plaec' is not a registered skill (did you mean 'place'?); "
+                                     "registered: haptic_grasp, lift, place, reach, release, "
+                                     "retreat")
     assert has(msgs, "substitutions.regrasp", "expected an array of strings")
+
+
+def test_skills_table_lists_only_what_differs(tmp_path: Path) -> None:
+    spec = load_text(tmp_path, edited(extra='\n[skills]\nretreat = "lift"\n'))
+    assert dict(spec.skills) == {"retreat": "lift"}
+    assert spec.implementation("retreat") == "lift"
+    assert spec.implementation("reach") == "reach"
 
 
 # --------------------------------------------------------------------------- own URDF

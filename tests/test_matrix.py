@@ -22,4 +22,4 @@ def test_every_task_compiles_for_every_embodiment(task, embodiment):
     assert compiled.states, "a compiled task has action states"
     for path, cs in compiled.states.items():
         assert cs.arm in arms, f"{path}: hand mapped to {cs.arm}, not an arm of {embodiment}"
-        assert cs.implementation == spec.skills[cs.state.skill]
+        assert cs.implementation == spec.implementation(cs.state.skill)

@@ -16,32 +16,38 @@ from forethought.skills.testing import MockRobot, SceneWorld
 
 G = 9.81
 
-# The skills contract (notes/skills-contract.md): name -> (outcomes, needs, promises, params),
-# params as name -> (type, unit, default, minimum).
+# The contract of the shipped skills, the one test-side copy (the task-format tests use the
+# registry): name -> (outcomes, needs, params, signals), params as
+# name -> (type, unit, default, minimum), signals as name -> (kind, unit). Traces record
+# these signals and the world model compares them by kind: a change here changes both.
 CONTRACT = {
-    "reach": (("success", "failure", "contact"), {"arms>=1"}, (), {
+    "reach": (("success", "failure", "contact"), {"arms>=1"}, {
         "target": ("target", "", REQUIRED, None), "offset": ("vec3", "m", (0.0, 0.0, 0.0), None),
         "yaw": ("float", "rad", 0.0, None), "duration": ("float", "s", 2.0, 0.1),
         "guarded": ("bool", "", False, None), "contact_force": ("float", "N", 8.0, None),
-        "tolerance": ("float", "m", 0.01, None), "hand": ("hand", "", "primary", None)}),
-    "haptic_grasp": (("success", "failure"), {"arms>=1", "gripper:parallel", "tactile"},
-                     ("holding", "gripper_closed"), {
+        "tolerance": ("float", "m", 0.01, None), "hand": ("hand", "", "primary", None)}, {
+        "tip_error": ("tip", "m"), "planned_duration": ("duration", "s"),
+        "lengthened": ("recorded", ""), "bounce": ("recorded", "")}),
+    "haptic_grasp": (("success", "failure"), {"arms>=1", "gripper:parallel", "tactile"}, {
         "object": ("object", "", REQUIRED, None), "force": ("float", "N", 20.0, 0.0),
         "speed": ("float", "m/s", 0.05, None), "contact_force": ("float", "N", 1.0, None),
-        "hand": ("hand", "", "primary", None)}),
-    "lift": (("success", "failure"), {"arms>=1"}, ("lifted",), {
+        "hand": ("hand", "", "primary", None)}, {
+        "grasp_width": ("width", "m"), "grip_force": ("tactile", "N")}),
+    "lift": (("success", "failure"), {"arms>=1"}, {
         "object": ("object", "", REQUIRED, None), "height": ("float", "m", 0.15, None),
-        "duration": ("float", "s", 1.5, None), "hand": ("hand", "", "primary", None)}),
-    "place": (("success", "failure"), {"arms>=1", "wrist_wrench"}, ("at",), {
+        "duration": ("float", "s", 1.5, None), "hand": ("hand", "", "primary", None)}, {
+        "tip_error": ("tip", "m"), "load": ("load", "N")}),
+    "place": (("success", "failure"), {"arms>=1", "wrist_wrench"}, {
         "target": ("target", "", REQUIRED, None), "object": ("object", "", REQUIRED, None),
         "clearance": ("float", "m", 0.05, None), "speed": ("float", "m/s", 0.04, None),
-        "contact_force": ("float", "N", 3.0, None), "hand": ("hand", "", "primary", None)}),
-    "release": (("success", "failure"), {"gripper:parallel"}, (), {
+        "contact_force": ("float", "N", 3.0, None), "hand": ("hand", "", "primary", None)}, {
+        "touchdown_height": ("recorded", "m"), "touchdown_force": ("recorded", "N")}),
+    "release": (("success", "failure"), {"gripper:parallel"}, {
         "width": ("float", "m", 0.08, None), "speed": ("float", "m/s", 0.1, None),
-        "hand": ("hand", "", "primary", None)}),
-    "retreat": (("success", "failure"), {"arms>=1"}, (), {
+        "hand": ("hand", "", "primary", None)}, {"final_width": ("recorded", "m")}),
+    "retreat": (("success", "failure"), {"arms>=1"}, {
         "distance": ("float", "m", 0.12, None), "duration": ("float", "s", 1.5, None),
-        "hand": ("hand", "", "primary", None)}),
+        "hand": ("hand", "", "primary", None)}, {"tip_error": ("tip", "m")}),
 }
 
 
@@ -104,11 +110,11 @@ def assert_within_rate_limits(emb, robot):
 def test_registry_specs_match_the_contract():
     specs = registry.specs()
     assert set(CONTRACT) <= set(specs)
-    for name, (outcomes, needs, promises, params) in CONTRACT.items():
+    for name, (outcomes, needs, params, signals) in CONTRACT.items():
         s = specs[name]
         assert s.outcomes == outcomes, name
         assert s.needs == frozenset(needs), name
-        assert s.promises == promises, name
+        assert {g.name: (g.kind, g.unit) for g in s.signals} == signals, name
         assert [p.name for p in s.params] == list(params), name
         for p in s.params:
             ptype, unit, default, minimum = params[p.name]

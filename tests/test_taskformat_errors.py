@@ -10,14 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest_taskformat import DATA, contract_specs
+from conftest_taskformat import DATA, skill_specs
 
 from forethought.architecture.interfaces import ParamSpec, SkillSpec
 from forethought.architecture.interfaces.errors import Diagnostic, TaskFormatError
 from forethought.architecture.taskformat import load_task, parse_task_bytes, validate_files
 from forethought.statemachines import task_path
 
-SPECS = contract_specs()
+SPECS = skill_specs()
 PICK = task_path("pick_and_place").read_text(encoding="utf-8")
 FILE = "task.xml"
 

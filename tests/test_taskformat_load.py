@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
-from conftest_taskformat import DATA, contract_specs
+from conftest_taskformat import DATA, skill_specs
 from lxml import etree
 
 from forethought.architecture.interfaces import Condition
@@ -22,7 +22,7 @@ from forethought.architecture.taskformat import (
 from forethought.architecture.taskformat.checks import composite_outcomes
 from forethought.statemachines import schema_path, shipped_tasks, task_path
 
-SPECS = contract_specs()
+SPECS = skill_specs()
 
 
 @pytest.fixture(scope="module")
@@ -192,7 +192,6 @@ def test_shapes_rpy_and_defaults():
 def test_specs_none_uses_the_skill_registry(monkeypatch: pytest.MonkeyPatch):
     import forethought.skills.registry
 
-    monkeypatch.setattr(forethought.skills.registry, "specs", contract_specs)
     assert load_task(task_path("pick_and_place")).name == "pick_and_place"
     monkeypatch.setattr(forethought.skills.registry, "specs", dict)
     with pytest.raises(TaskFormatError, match="no skills are registered"):

@@ -14,7 +14,7 @@ import copy
 import math
 
 import numpy as np
-from conftest_taskformat import contract_specs
+from conftest_taskformat import skill_specs
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
@@ -27,7 +27,7 @@ from forethought.architecture.taskformat.safe_xml import make_parser
 from forethought.architecture.taskformat.values import rpy_to_quaternion
 from forethought.statemachines import shipped_tasks, task_path
 
-SPECS = contract_specs()
+SPECS = skill_specs()
 PICK = task_path("pick_and_place").read_bytes()
 PICK_ROOT = etree.fromstring(PICK, make_parser())
 FAST = settings(max_examples=250, deadline=None, derandomize=True,

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest_taskformat import contract_specs
+from conftest_taskformat import skill_specs
 from lxml import etree
 
 from forethought.architecture.interfaces.errors import TaskFormatError
@@ -22,7 +22,7 @@ from forethought.architecture.taskformat import (
 )
 from forethought.statemachines import task_path
 
-SPECS = contract_specs()
+SPECS = skill_specs()
 SECRET = "S3CRET-7f1c9e-do-not-leak"
 PICK = task_path("pick_and_place").read_bytes()
 

@@ -101,13 +101,17 @@ class EmbodimentSpec:
     arms: tuple[ArmSpec, ...]
     grippers: tuple[GripperSpec, ...]
     roles: Mapping[str, str]  # hand role -> arm name
-    skills: Mapping[str, str]  # abstract skill -> implementation (registry name)
+    skills: Mapping[str, str]  # abstract skill -> implementation, where the two names differ
     capabilities: frozenset[str]
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     workcell: WorkcellSpec = field(default_factory=WorkcellSpec)
     substitutions: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     noise: SensorNoise = field(default_factory=lambda: SensorNoise())  # what the robot assumes
     description: str = ""
+
+    def implementation(self, skill: str) -> str:
+        """The registered skill that runs abstract ``skill``: its ``[skills]`` entry, or itself."""
+        return self.skills.get(skill, skill)
 
     def arm(self, name: str) -> ArmSpec:
         for a in self.arms:

@@ -205,10 +205,11 @@ def _typed(spec: SkillSpec, p: ParamSpec, value: Any) -> Any:
         return float(value)
     if p.type == "vec3":
         try:
-            v = np.array(value, dtype=float).reshape(-1)
+            # Text is not parsed here: the loader has turned "x y z" into numbers.
+            v = np.array(value if not isinstance(value, str) else None, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise bad("three numbers") from None
-        if isinstance(value, str) or v.shape != (3,) or not all(map(math.isfinite, v)):
+            raise bad("three finite numbers") from None
+        if v.shape != (3,) or not all(map(math.isfinite, v)):
             raise bad("three finite numbers")
         v.setflags(write=False)
         return v
