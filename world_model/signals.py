@@ -21,6 +21,10 @@ channel                         unit        source
 ``wrist_force:<arm>``           N, (3,)     ``ArmState.wrist_wrench[:3]``, world frame
 ``skill:<key>``                 per skill   every entry of ``SkillResult.signals``
 ==============================  ==========  ============================================
+
+The ``skill:<key>`` entries are the signals the skill's spec declares
+(:class:`~architecture.interfaces.SignalSpec`; unit and comparison kind are
+there), plus ``timed_out`` when the framework stopped the skill.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from forethought.skills.library.reach import Reach
 from forethought.skills.library.release import Release
 from forethought.skills.library.retreat import Retreat
 
-#: Every skill Forethought ships, in the order ``forethought skills`` lists them.
+#: Every skill Forethought ships; skills.registry registers them in this order.
 SHIPPED: tuple[type[Skill], ...] = (Reach, HapticGrasp, Lift, Place, Release, Retreat)
 
 __all__ = ["SHIPPED", "HapticGrasp", "Lift", "Place", "Reach", "Release", "Retreat"]
