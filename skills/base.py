@@ -84,7 +84,10 @@ class Skill:
     spec: ClassVar[SkillSpec]
 
     def __init__(self, params: Mapping[str, Any], ctx: SkillContext) -> None:
-        self.params = Params(self.spec, params)
+        try:
+            self.params = Params(self.spec, params)
+        except SkillError as err:
+            raise err.located(path=ctx.path or None) from None
         self.ctx = ctx
 
     def on_start(self, state: RobotState) -> None:
@@ -135,7 +138,8 @@ class SkillRunner:
         if isinstance(out, Done):
             if out.outcome not in self.skill.spec.outcomes:
                 raise SkillError(f"returned outcome '{out.outcome}', expected one of "
-                                 f"{list(self.skill.spec.outcomes)}", skill=self.skill.spec.name)
+                                 f"{list(self.skill.spec.outcomes)}", skill=self.skill.spec.name,
+                                 path=self.skill.ctx.path or None)
             self.result = SkillResult(
                 outcome=out.outcome,
                 message=out.message,
@@ -166,7 +170,8 @@ class SkillRunner:
         if undeclared:
             raise SkillError(f"returned undeclared signal(s) {undeclared}; declare each in "
                              f"the spec's signals=(SignalSpec(name, kind, unit, doc), ...) "
-                             f"(declared: {', '.join(declared) or 'none'})", skill=spec.name)
+                             f"(declared: {', '.join(declared) or 'none'})", skill=spec.name,
+                             path=self.skill.ctx.path or None)
         return out
 
     def halt(self) -> None:

@@ -117,6 +117,9 @@ def test_params_of_the_wrong_type_name_the_skill_and_parameter(name: str, value:
 def test_a_skill_reads_its_parameters_as_attributes(ctx: SkillContext) -> None:
     skill = Probe({"target": "cube", "speed": 0.2}, ctx)
     assert skill.params.speed == 0.2 and skill.params.offset.shape == (3,)
+    with pytest.raises(SkillError, match=r"^test/probe \(probe\): parameter 'speed'") as err:
+        Probe({"target": "cube", "speed": "fast"}, ctx)
+    assert (err.value.path, err.value.state, err.value.skill) == ("test/probe", "probe", "probe")
 
 
 # --------------------------------------------------------------------------- signals
@@ -133,8 +136,8 @@ def test_an_undeclared_signal_is_an_error_naming_the_skill(ctx: SkillContext,
     with pytest.raises(SkillError, match=r"undeclared signal\(s\) \['readin'\].*declared: "
                                          r"reading") as err:
         run_skill(probe({"target": "cube"}, ctx), MockRobot(ctx.embodiment))
-    assert err.value.skill == "probe"
-    assert str(err.value).startswith("(probe): returned undeclared signal")
+    assert (err.value.skill, err.value.path) == ("probe", "test/probe")
+    assert str(err.value).startswith("test/probe (probe): returned undeclared signal")
 
 
 def test_an_undeclared_outcome_is_an_error_naming_the_skill(ctx: SkillContext,
