@@ -283,3 +283,14 @@ def test_a_skill_signal_is_compared_by_its_declared_kind_and_unit() -> None:
 def test_a_signal_kind_must_be_known() -> None:
     with pytest.raises(ValueError, match="unknown kind 'widht' \\(did you mean 'width'\\?\\)"):
         SignalSpec("squeeze", "widht", "m")  # type: ignore[arg-type]
+
+
+def test_every_signal_kind_but_recorded_has_a_tolerance_and_a_unit() -> None:
+    from typing import get_args
+
+    from forethought.architecture.interfaces import RECORDED, SIGNAL_KINDS
+    from forethought.world_model.compare import UNITS, Kind
+
+    assert set(SIGNAL_KINDS) - {RECORDED} == set(get_args(Kind)) == set(UNITS)
+    for kind in get_args(Kind):
+        assert tolerances().of_kind(kind, 1.0) > 0.0
