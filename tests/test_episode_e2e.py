@@ -131,6 +131,7 @@ def test_two_processes_give_the_same_episode_as_one(tmp_path):
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)
+        proc.stdout.close()  # filterwarnings=error: an open pipe is a ResourceWarning
     assert strip_wall(events(one)) == strip_wall(events(two))
 
 
@@ -152,6 +153,7 @@ def test_robot_node_killed_mid_episode_ends_in_fault_with_trace(tmp_path):
         worker.join(timeout=0.05)
     proc.kill()
     proc.wait(timeout=10)
+    proc.stdout.close()
     worker.join(timeout=15)
     assert not worker.is_alive(), "the episode hung after its robot node died"
     assert result["code"] == 3
@@ -211,6 +213,7 @@ def test_connecting_to_a_node_of_another_episode_is_refused(tmp_path, capsys):
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)
+        proc.stdout.close()  # filterwarnings=error: an open pipe is a ResourceWarning
     assert code == 2
     assert "the robot node serves scenario 'heavy_object', this run expects 'nominal'" in err
     assert "the robot node serves seed 3, this run expects 4" in err
