@@ -253,7 +253,7 @@ class Episode:
                       message=result.message, duration=result.duration, signals=observed)
             for s in surprises:
                 self.sink("surprise", **s.as_dict())
-            for u in update_belief(self.belief, observed, surprises):
+            for u in update_belief(self.belief, observed, surprises, signals=cs.spec.signals):
                 self.sink("belief_update", path=cs.path, **u)
             outcome = result.outcome
             report = StateReport(cs.path, cs.implementation,

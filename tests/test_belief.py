@@ -290,7 +290,7 @@ def perceive(belief: BeliefWorld, reality: PhysicsWorld, panda: EmbodimentSpec) 
                         signals=(LOAD,))
     belief.adopt(prediction)
     belief.sync_robot(reality.read_state())
-    update_belief(belief, observed, surprises)
+    update_belief(belief, observed, surprises, signals=(LOAD,))
     return surprises
 
 

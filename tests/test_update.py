@@ -20,6 +20,7 @@ from forethought.architecture.interfaces import (
     Pose,
     RobotState,
     SceneSpec,
+    SignalSpec,
     Surprise,
 )
 from forethought.world_model.belief import BeliefWorld
@@ -37,6 +38,8 @@ from forethought.world_model.update import (
 CUBE = ObjectSpec("cube", "box", (0.05, 0.05, 0.05), 0.1, 1.0, Pose((0.1, 0.0, 0.025)))
 PEG = ObjectSpec("peg", "cylinder", (0.02, 0.08), 0.05, 0.8, Pose((0.2, 0.1, 0.04)))
 SCENE = SceneSpec(objects=(CUBE, PEG), markers=(MarkerSpec("goal", Pose((0.1, 0.25, 0.0))),))
+#: A skill signal of kind load, declared as lift declares its weighing.
+LOAD = (SignalSpec("load", "load", "N", "weight of the held object"),)
 
 
 @pytest.fixture(scope="module")
@@ -220,7 +223,7 @@ def test_load_surprise_is_preferred_then_the_wrist_force(panda: EmbodimentSpec) 
     physics.touching["cube"] = {"arm.finger"}
     wrist = surprise("wrist_force:arm", [0.0, 0.0, -10.9], [0.1, -0.2, -14.8])
     events = update_belief(belief, {"outcome": "success"}, [surprise("skill:load", 2.0, 8.0),
-                                                            wrist])
+                                                            wrist], signals=LOAD)
     assert belief.object("cube").mass == pytest.approx(0.1 + 6.0 / GRAVITY)
     assert [(e["field"], e["reason"]) for e in events] == [("mass", "skill:load")]
     # Only a wrist-force surprise on a hanging object: the predicted wrist force is
@@ -251,7 +254,8 @@ def test_load_surprise_sets_the_mass_of_a_held_resting_object(panda: EmbodimentS
     belief, physics = fake_belief(panda)
     physics.held["arm"] = {"cube"}  # still touching the table: the wrist force is no weight
     load = surprise("skill:load", 2.31, 7.72)
-    events = update_belief(belief, {"outcome": "success", "skill:load": 7.72}, [load])
+    events = update_belief(belief, {"outcome": "success", "skill:load": 7.72}, [load],
+                           signals=LOAD)
     expected = 0.1 + (7.72 - 2.31) / GRAVITY
     assert physics.dynamics["cube"][0] == pytest.approx(expected)
     assert belief.object("cube").mass == pytest.approx(expected)
@@ -263,10 +267,25 @@ def test_load_surprise_is_ignored_when_the_skill_failed_or_nothing_is_held(
         panda: EmbodimentSpec) -> None:
     belief, physics = fake_belief(panda)
     load = surprise("skill:load", 2.31, 7.72)
-    assert update_belief(belief, {"outcome": "success"}, [load]) == []
+    assert update_belief(belief, {"outcome": "success"}, [load], signals=LOAD) == []
     physics.held["arm"] = {"cube"}
-    assert update_belief(belief, {"outcome": "failure"}, [load]) == []
+    assert update_belief(belief, {"outcome": "failure"}, [load], signals=LOAD) == []
     assert physics.dynamics["cube"][0] == 0.1
+
+
+def test_only_a_signal_declared_as_a_load_weighs(panda: EmbodimentSpec) -> None:
+    belief, physics = fake_belief(panda)
+    physics.held["arm"] = {"cube"}
+    load = surprise("skill:load", 2.31, 7.72)
+    # Not declared by the skill that ran, or declared as another kind: not a weighing.
+    assert update_belief(belief, {"outcome": "success"}, [load]) == []
+    other = (SignalSpec("load", "force", "N", "a push, not a weight"),)
+    assert update_belief(belief, {"outcome": "success"}, [load], signals=other) == []
+    assert physics.dynamics["cube"][0] == 0.1
+    weight = surprise("skill:weight", 2.31, 7.72)
+    (event,) = update_belief(belief, {"outcome": "success"}, [weight],
+                             signals=(SignalSpec("weight", "load", "N", "my weighing"),))
+    assert (event["field"], event["reason"]) == ("mass", "skill:weight")
 
 
 def test_missing_object_is_removed(panda: EmbodimentSpec) -> None:
@@ -301,7 +320,8 @@ def test_update_on_the_physics_belief_moves_bodies_and_sets_dynamics(panda: Embo
                       held={"arm": {"cube"}})
         assert belief.physics.object_pose("cube").position == pytest.approx((0.15, 0.02, 0.025))
         load = surprise("skill:load", 0.981, 2.943)
-        update_belief(belief, {"outcome": "success"}, [load], held={"arm": {"cube"}})
+        update_belief(belief, {"outcome": "success"}, [load], held={"arm": {"cube"}},
+                      signals=LOAD)
         assert belief.physics.object_dynamics("cube")[0] == pytest.approx(0.3)
         update_belief(belief, {"object_visible:peg": False}, [])
         assert "peg" not in belief.physics.object_names()

@@ -9,7 +9,7 @@ The predict / act / perceive cycle of one state (docs/world-model.md)::
     surprises = compare(state, prediction.signals, observed, tolerances, beliefs=belief,
                         signals=skill.spec.signals)
     belief.adopt(prediction)                      # the predicted end state is the prior
-    events = update_belief(belief, observed, surprises)
+    events = update_belief(belief, observed, surprises, signals=skill.spec.signals)
 
 Importing this package does not import PyBullet: :class:`BeliefWorld` builds
 its :class:`~simulator.physics.PhysicsWorld` when it is constructed.

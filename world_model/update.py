@@ -24,8 +24,9 @@ world"; fig. 3.1: level-1 surprises are handled by estimation and adaptation):
   object, whose contact constrains z better than vision, and a noisy z would
   drop it or sink it into its support;
 * **mass** of a held object, after a successful skill that raised a
-  ``skill:load`` or ``wrist_force:<arm>`` surprise. From the load surprise
-  (lift's measured weight of the held object, N):
+  surprise on a signal it declares of kind ``load`` (lift's ``skill:load``)
+  or on ``wrist_force:<arm>``. From the load surprise (the measured weight of
+  the held object, N):
   ``m = m_belief + (load_observed - load_predicted) / g``
   (:func:`mass_from_load`). Otherwise from the static wrist force of the arms
   holding it while, in the belief, it touches nothing but their grippers (it
@@ -48,13 +49,13 @@ Each change is reported as a belief-update event
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from forethought.architecture.interfaces import Surprise
+from forethought.architecture.interfaces import SignalSpec, Surprise
 from forethought.architecture.interfaces.geometry import GRAVITY  # m/s^2; tests import it from here
 from forethought.world_model.signals import OUTCOME, SKILL_PREFIX, channel
 
@@ -66,7 +67,6 @@ if TYPE_CHECKING:
 MIN_VISION_STD = 1e-4
 #: Least mass (kg) a load estimate may give; a near-zero load means "no object", not a feather.
 MIN_MASS = 0.01
-LOAD_CHANNEL = SKILL_PREFIX + "load"
 
 
 # --------------------------------------------------------------------------- pure maths
@@ -182,6 +182,7 @@ def update_belief(
     vision_std: float | None = None,
     process_std: float = 0.001,
     z_keep: float = 0.02,
+    signals: Iterable[SignalSpec] = (),
 ) -> list[dict[str, Any]]:
     """Correct ``belief`` with perceived ``observed`` signals and the ``surprises`` they raised.
 
@@ -205,6 +206,9 @@ def update_belief(
         m, position std added per update (process noise).
     z_keep : float
         m, a resting object's height follows vision only beyond this difference.
+    signals : iterable of SignalSpec
+        The declared signals of the skill that ran: a surprise on one of kind
+        ``load`` weighs the held object.
 
     Returns
     -------
@@ -255,7 +259,8 @@ def update_belief(
         events.append(_event(name, "position", _vec(old), _vec(new), pos_ch, how))
 
     if observed.get(OUTCOME, "success") == "success":
-        events += _update_masses(belief, observed, by_channel, held_map, predicted)
+        loads = [SKILL_PREFIX + s.name for s in signals if s.kind == "load"]
+        events += _update_masses(belief, observed, by_channel, held_map, predicted, loads)
     return events
 
 
@@ -265,10 +270,11 @@ def _update_masses(
     by_channel: Mapping[str, Surprise],
     held_map: Mapping[str, set[str]],
     predicted: Mapping[str, Any] | None,
+    load_channels: Sequence[str],
 ) -> list[dict[str, Any]]:
     """Mass events of held objects (see the module docstring, "mass")."""
     events = []
-    load = by_channel.get(LOAD_CHANNEL)
+    load = next((by_channel[ch] for ch in load_channels if ch in by_channel), None)
     holders: dict[str, list[str]] = {}
     for arm, names in held_map.items():
         for n in names:
@@ -284,7 +290,7 @@ def _update_masses(
         fz = [_wrist_fz(ch, by_channel, predicted, observed) for ch in wrist]
         if load is not None and len(holders) == 1:
             new_mass = mass_from_load(float(load.observed), float(load.expected), old_mass)
-            reason = LOAD_CHANNEL
+            reason = load.channel
         elif hanging and all(f is not None for f in fz):
             pairs = [f for f in fz if f is not None]
             new_mass = mass_from_wrist_force(old_mass, [p for p, _ in pairs], [o for _, o in pairs])
