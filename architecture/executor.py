@@ -279,13 +279,13 @@ class Episode:
             surprises: list[Surprise] = []
             if pred is not None:
                 surprises = compare(cs.path, pred.signals, observed, self.tolerances,
-                                    beliefs=self.belief)
+                                    beliefs=self.belief, signals=cs.spec.signals)
                 self.belief.adopt(pred)
             self.sink("outcome", path=cs.path, outcome=result.outcome, skipped=False,
                       message=result.message, duration=result.duration, signals=observed)
             for s in surprises:
                 self.sink("surprise", **s.as_dict())
-            for u in update_belief(self.belief, observed, surprises):
+            for u in update_belief(self.belief, observed, surprises, signals=cs.spec.signals):
                 self.sink("belief_update", path=cs.path, **u)
             outcome = result.outcome
             report = StateReport(cs.path, cs.implementation,

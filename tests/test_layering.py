@@ -127,8 +127,7 @@ def test_import_cycles_finds_a_circle_and_names_it() -> None:
 
 def test_no_import_circles(graph: grimp.ImportGraph) -> None:
     imports = {m: graph.find_modules_directly_imported_by(m) for m in graph.modules}
-    # skills: circle removed on branch ports
-    cycles = import_cycles(imports, exclude=("forethought.skills",))
+    cycles = import_cycles(imports)
     assert not cycles, "import circles:\n" + "\n".join(" -> ".join(c) for c in cycles)
 
 
