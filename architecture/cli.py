@@ -120,6 +120,8 @@ def _summary(result: Any, trace: Path | None) -> None:
         print(f"conditions: {conds}")
     if result.fault:
         print(f"fault: {result.fault}")
+    if getattr(result, "failure", None):
+        print(f"failure: {result.failure}")
     if trace is not None:
         print(f"trace: {trace}")
 

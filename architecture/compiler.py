@@ -53,6 +53,20 @@ class CompiledState:
     arm: str | None  # the arm the state's hand role maps to
 
 
+@dataclass(frozen=True)
+class Traversal:
+    """How often a bounded transition has been taken in the current run of its machine.
+
+    ``count`` includes this traversal; when ``exhausted`` is true the bound
+    ``max`` had been reached (``count == max``) and the machine went to the
+    transition's ``exhausted`` target instead of its ``goto``.
+    """
+
+    count: int
+    max: int
+    exhausted: bool
+
+
 class StateRuntime(Protocol):
     """What the leaves call; the executor implements it."""
 
@@ -68,7 +82,8 @@ class StateRuntime(Protocol):
 
     def perceive(self, cs: CompiledState) -> str: ...
 
-    def exit(self, path: str, outcome: str, target: str | None) -> None: ...
+    def exit(self, path: str, outcome: str, target: str | None,
+             bound: Traversal | None = None) -> None: ...
 
 
 class _Binding:
@@ -149,6 +164,11 @@ class StateMachine(py_trees.composites.Composite):
     on the next tick). A final state ends the machine: SUCCESS for outcome
     ``success``, FAILURE otherwise; the machine's own outcome is recorded under
     its path so that a parent machine can take its transitions.
+
+    A bounded transition (``max``) is counted per run of the machine: the
+    counts start at zero whenever the machine is entered, and once a
+    transition has been taken ``max`` times its outcome leads to its
+    ``exhausted`` target instead.
     """
 
     def __init__(
@@ -156,15 +176,17 @@ class StateMachine(py_trees.composites.Composite):
         name: str,
         path: str,
         initial: str,
-        states: Mapping[str, tuple[py_trees.behaviour.Behaviour, str, Mapping[str, str]]],
+        states: Mapping[
+            str, tuple[py_trees.behaviour.Behaviour, str, Mapping[str, Transition]]],
         binding: _Binding,
     ) -> None:
         super().__init__(name, [node for node, _, _ in states.values()])
         self.path = path
         self.initial = initial
-        self.states = dict(states)  # id -> (node, path, transitions outcome -> id)
+        self.states = dict(states)  # id -> (node, path, transitions outcome -> Transition)
         self.binding = binding
         self.current_id: str | None = None
+        self.counts: dict[tuple[str, str], int] = {}  # (state id, outcome) -> traversals
 
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
         if self.status != Status.RUNNING:
@@ -172,6 +194,7 @@ class StateMachine(py_trees.composites.Composite):
                 if child.status != Status.INVALID:
                     child.stop(Status.INVALID)
             self.current_id = self.initial
+            self.counts = {}
             if self.path:
                 self.binding.rt(self.path).enter(self.path, "composite", None)
             self.initialise()
@@ -194,14 +217,26 @@ class StateMachine(py_trees.composites.Composite):
             self.stop(Status.SUCCESS if outcome == "success" else Status.FAILURE)
             yield self
             return
-        target = transitions.get(outcome)
-        if target is None:
+        transition = transitions.get(outcome)
+        if transition is None:
             raise RuntimeFault(f"no transition for outcome '{outcome}'", path=child_path)
-        self.binding.rt(child_path).exit(child_path, outcome, target)
+        target, bound = self._follow(self.current_id, transition)
+        self.binding.rt(child_path).exit(child_path, outcome, target, bound)
         node.stop(Status.INVALID)
         self.current_id = target
         self.status = Status.RUNNING
         yield self
+
+    def _follow(self, state_id: str, t: Transition) -> tuple[str, Traversal | None]:
+        """The target of ``t`` from ``state_id``, counting it if it is bounded."""
+        if t.max is None or t.exhausted is None:
+            return t.target, None
+        key = (state_id, t.outcome)
+        taken = self.counts.get(key, 0)
+        if taken >= t.max:
+            return t.exhausted, Traversal(taken, t.max, True)
+        self.counts[key] = taken + 1
+        return t.target, Traversal(taken + 1, t.max, False)
 
     def stop(self, new_status: Status = Status.INVALID) -> None:
         if new_status == Status.INVALID:
@@ -442,8 +477,14 @@ def _split_where(where: str, default_file: str) -> tuple[str, int, int]:
 # --------------------------------------------------------------------------- building
 
 
+def _arrow(t: Transition) -> str:
+    if t.max is not None and t.exhausted is not None:
+        return f"{t.outcome}->{t.target} (max {t.max}, then {t.exhausted})"
+    return f"{t.outcome}->{t.target}"
+
+
 def _label(state: State, extra: str = "") -> str:
-    arrows = " | ".join(f"{t.outcome}->{t.target}" for t in state.transitions)
+    arrows = " | ".join(_arrow(t) for t in state.transitions)
     return f"{state.id}{extra} [{arrows}]" if arrows else f"{state.id}{extra}"
 
 
@@ -455,10 +496,10 @@ def _build_machine(
     resolved: Mapping[str, CompiledState],
     binding: _Binding,
 ) -> StateMachine:
-    children: dict[str, tuple[py_trees.behaviour.Behaviour, str, dict[str, str]]] = {}
+    children: dict[str, tuple[py_trees.behaviour.Behaviour, str, dict[str, Transition]]] = {}
     for s in states:
         spath = f"{path}/{s.id}" if path else s.id
-        transitions = {t.outcome: t.target for t in s.transitions}
+        transitions = {t.outcome: t for t in s.transitions}
         node: py_trees.behaviour.Behaviour
         if s.kind == "final":
             node = Final(f"{s.id} (final: {s.outcome})", spath, str(s.outcome), binding)

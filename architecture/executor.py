@@ -12,6 +12,10 @@ For every action state the tree's leaves call this runtime:
   (surprises, seed 003 fig. 3.1) and update the belief.
 
 Everything is written to the trace and published on the bus as it happens.
+A task that keeps entering states without ending (more than
+``max_state_entries``) is stuck in a loop: the episode ends as a *task
+failure*, not a fault, with ``EpisodeResult.failure`` (and ``failure`` in the
+``episode_end`` event) naming the states that repeated (:func:`describe_loop`).
 A fault (lost robot, rejected command, budget exceeded, a skill that breaks)
 ends the episode with a recorded ``fault``; the trace keeps everything up to
 that point. Whatever escapes a state is located there as a
@@ -34,7 +38,7 @@ from typing import Any
 import numpy as np
 from py_trees.common import Status
 
-from forethought.architecture.compiler import CompiledState, CompiledTask
+from forethought.architecture.compiler import CompiledState, CompiledTask, Traversal
 from forethought.architecture.interfaces import RobotInterface, SkillResult, Surprise
 from forethought.architecture.interfaces.errors import ForethoughtError, RuntimeFault, SkillError
 from forethought.skills import registry
@@ -89,10 +93,51 @@ class EpisodeResult:
     fault: str | None = None  # the fault in one line (RuntimeFault.describe)
     timings: dict[str, float] = field(default_factory=dict)
     error: RuntimeFault | None = None  # the fault itself: its path, state, skill and cause
+    failure: str | None = None  # why the task failed without reaching a final state (a loop)
 
     @property
     def surprises(self) -> list[Surprise]:
         return [s for r in self.states for s in r.surprises]
+
+
+class TaskStuck(Exception):
+    """The task entered more states than its budget allows: it loops without progress."""
+
+
+def describe_loop(history: list[str]) -> tuple[list[str], int]:
+    """The states a looping task repeated, in the order it ran them, and how often.
+
+    The loop is the shortest sequence ``L`` of state paths with which
+    ``history`` ends at least twice in a row (``history[-2p:] == L + L``);
+    its count is how many times ``L`` repeats at the end. When the end of
+    ``history`` is not periodic (a loop through varying branches), the loop
+    is every state entered at least twice in the second half of ``history``,
+    counted there.
+
+    Parameters
+    ----------
+    history : list of str
+        The paths of the states entered, in order (composites and finals too).
+
+    Returns
+    -------
+    loop : list of str
+        The repeated paths, starting with the one of them entered first.
+    count : int
+        How many times the loop ran (at least 2 when it was found).
+    """
+    n = len(history)
+    for p in range(1, n // 2 + 1):
+        if history[-p:] == history[-2 * p:-p]:
+            loop = history[-p:]
+            count = 2
+            while n >= (count + 1) * p and history[n - (count + 1) * p:n - count * p] == loop:
+                count += 1
+            first = min(range(p), key=lambda i: history.index(loop[i]))
+            return loop[first:] + loop[:first], count
+    tail = history[n // 2:]
+    repeated = [s for s in dict.fromkeys(tail) if tail.count(s) >= 2]
+    return repeated, min((tail.count(s) for s in repeated), default=0)
 
 
 class Episode:
@@ -132,6 +177,7 @@ class Episode:
         self._skip = False
         self._last_signals: dict[str, Any] = {}
         self._arms = [a.name for a in self.embodiment.arms]
+        self._history: list[str] = []  # paths of the states entered, for naming a loop
 
     # ---------------------------------------------------------------- helpers
 
@@ -188,10 +234,14 @@ class Episode:
         self._entries += 1
         self._path = path
         self._implementation = cs.implementation if cs is not None else None
+        self._history.append(path)
         if self._entries > self.options.max_state_entries:
-            raise RuntimeFault(
-                f"more than {self.options.max_state_entries} states entered; "
-                "does the task loop without progress?", path=path
+            loop, count = describe_loop(self._history)
+            raise TaskStuck(
+                f"stuck in a loop: more than {self.options.max_state_entries} states entered "
+                f"without reaching a final state; the states {' -> '.join(loop)} repeated "
+                f"({count} times); bound the transition that closes the loop "
+                "(<on ... max=\"3\" exhausted=\"...\"/>) or give it a way out"
             )
         state = self.robot.read_state()
         self._clock(state.time, path)
@@ -297,8 +347,12 @@ class Episode:
         self.timings["perceive"] += time.perf_counter() - t0
         return outcome
 
-    def exit(self, path: str, outcome: str, target: str | None) -> None:
-        self.sink("state_exit", path=path, outcome=outcome, next=target)
+    def exit(self, path: str, outcome: str, target: str | None,
+             bound: Traversal | None = None) -> None:
+        # A bounded transition adds its count: the traces of unbounded ones stay as they were.
+        extra: dict[str, Any] = {} if bound is None else {
+            "count": bound.count, "max": bound.max, "exhausted": bound.exhausted}
+        self.sink("state_exit", path=path, outcome=outcome, next=target, **extra)
 
     # ---------------------------------------------------------------- loop
 
@@ -311,6 +365,7 @@ class Episode:
         error: RuntimeFault | None = None
         ticks = 0
         conditions: dict[str, bool] = {}
+        failure: str | None = None
         self._path = START  # until the first state is entered
         try:
             self._first_look()
@@ -321,6 +376,10 @@ class Episode:
                     break
             self._last_time = self.robot.read_state().time
             conditions = self._final_conditions()
+        except TaskStuck as stuck:  # a task failure: the task's own doing, not a fault
+            failure = str(stuck)
+            with contextlib.suppress(Exception):
+                root.stop(Status.INVALID)
         except Exception as err:  # every fault ends the episode with a record of it
             # Located at the state entered last, unless it already names its own.
             error = RuntimeFault.wrap(err, path=self._path, skill=self._implementation)
@@ -330,15 +389,17 @@ class Episode:
         outcome = self.compiled.outcome()
         sim_time = self._last_time - self._t_start
         fault = error.describe() if error is not None else None
-        success = fault is None and outcome == "success" and all(conditions.values())
+        success = (fault is None and failure is None and outcome == "success"
+                   and all(conditions.values()))
         wall = time.perf_counter() - wall0
         timings = dict(self.timings, ticks=float(ticks), wall=wall)
         # The fault's attributes only when there is one: nominal traces stay as they were.
         self.sink("episode_end", success=success, outcome=outcome, sim_time=sim_time,
                   fault=fault, conditions=conditions, wall_time=wall,
-                  **(fault_fields(error) if error is not None else {}))
+                  **(fault_fields(error) if error is not None else {}),
+                  **({"failure": failure} if failure is not None else {}))
         return EpisodeResult(success, outcome, sim_time, wall, self.reports, conditions, fault,
-                             timings, error)
+                             timings, error, failure)
 
     def _first_look(self) -> None:
         """Perceive the scene once before the first state: the task's scene is only a prior.

@@ -90,8 +90,10 @@ class Scripted:
     def perceive(self, cs):
         return self.script[cs.path].pop(0)
 
-    def exit(self, path, outcome, target):
+    def exit(self, path, outcome, target, bound=None):
         self.log.append(("exit", path, outcome, str(target)))
+        if bound is not None:
+            self.log.append(("bound", path, bound.count, bound.max, bound.exhausted))
 
 
 def run(ct, rt, max_ticks=50) -> list[Status]:

@@ -85,22 +85,24 @@ def test_without_prediction_the_action_is_tried_for_real(panda):
         world.close()
 
 
-def test_a_task_that_loops_without_progress_ends_in_a_fault(panda):
+def test_a_task_that_loops_without_progress_ends_as_a_task_failure_naming_the_loop(panda):
     result, sink, world = episode(panda, "loop.xml", max_state_entries=4)
     try:
         assert not result.success
-        assert result.fault == ("poke (reach): RuntimeFault: more than 4 states entered; "
-                                "does the task loop without progress?")
-        error = result.error
-        assert type(error) is RuntimeFault and error.cause is None
-        assert (error.path, error.state, error.skill) == ("poke", "poke", "reach")
-        assert error.message == "more than 4 states entered; does the task loop without progress?"
+        # Not a fault: the task's own loop, so the run exits 1 (failed), not 3 (fault).
+        assert result.fault is None and result.error is None
+        assert result.failure == (
+            "stuck in a loop: more than 4 states entered without reaching a final state; "
+            "the states poke repeated (5 times); bound the transition that closes the loop "
+            "(<on ... max=\"3\" exhausted=\"...\"/>) or give it a way out")
         assert sink.events[-1][0] == "episode_end"
         end = sink.events[-1][1]
-        assert end["fault"] == result.fault
-        assert {k: v for k, v in end.items() if k.startswith("fault_")} == {
-            "fault_type": "RuntimeFault", "fault_path": "poke", "fault_state": "poke",
-            "fault_skill": "reach", "fault_cause": None}
+        assert end["failure"] == result.failure and end["fault"] is None
+        assert not [k for k in end if k.startswith("fault_")]
+        # The fifth entry of poke hit the budget: it is neither recorded as entered nor
+        # predicted.
+        assert [e["path"] for e in sink.of("state_enter")] == ["poke"] * 4
+        assert len(sink.of("prediction")) == 4
     finally:
         world.close()
 

@@ -24,9 +24,10 @@ def test_children_come_from_the_schema_in_its_order():
         "scene": ("object", "marker"),
         "states": STATE_KINDS,
         "state": ("description", "param", "on"),
-        # <composite> in <states> takes <on>; as the root of an included file it does not.
-        "composite": ("description", *STATE_KINDS, "on"),
-        "include": ("on",),
+        # <composite> in <states> takes <on>; as the root of an included file it does not,
+        # but it declares its arguments (<arg name=...>).
+        "composite": ("description", *STATE_KINDS, "on", "arg"),
+        "include": ("arg", "on"),
         **{tag: CONDITIONS for tag in ("success", "failure", "not", "all", "any")},
     }
     assert schema.allowed_children("composite") == rules.children["composite"]

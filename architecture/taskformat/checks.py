@@ -176,13 +176,17 @@ def _check_transitions(m: Machine, s: State, specs: Mapping[str, SkillSpec],
                 reporter.add(t.loc, f"state '{s.id}': {what} has no outcome '{t.outcome}'"
                              f"{did_you_mean(t.outcome, outcomes)}; its outcomes are "
                              f"{', '.join(outcomes)}")
-        if t.target in by_id:
-            edges[s.id].append(t.target)
-        else:
-            reporter.add(t.loc, _undefined_target(m, s, t.target, tuple(by_id), where))
+        targets = [(t.target, "transition")]
+        if t.exhausted is not None and NAME_RE.fullmatch(t.exhausted):
+            targets.append((t.exhausted, f"exhausted target (after max={t.max})"))
+        for target, kind in targets:
+            if target in by_id:
+                edges[s.id].append(target)
+                continue
+            reporter.add(t.loc, _undefined_target(m, s, target, tuple(by_id), where, kind))
             # Assume the closest id was meant, so a typo is not also reported as the
             # unreachable or endless states it causes.
-            guess = difflib.get_close_matches(t.target, list(by_id), n=1, cutoff=0.6)
+            guess = difflib.get_close_matches(target, list(by_id), n=1, cutoff=0.6)
             if guess:
                 edges[s.id].append(guess[0])
             else:
@@ -194,8 +198,8 @@ def _check_transitions(m: Machine, s: State, specs: Mapping[str, SkillSpec],
 
 
 def _undefined_target(m: Machine, s: State, target: str, ids: tuple[str, ...],
-                      where: Mapping[str, list[str]]) -> str:
-    base = f"state '{s.id}': transition to undefined state '{target}'"
+                      where: Mapping[str, list[str]], kind: str = "transition") -> str:
+    base = f"state '{s.id}': {kind} to undefined state '{target}'"
     elsewhere = [p for p in where.get(target, []) if p != m.path]
     if elsewhere:
         inside = elsewhere[0] or "the task's <states>"

@@ -137,8 +137,35 @@ class _Builder(Reader):
                 self.error(on, "<on> needs the attributes 'outcome' and 'goto'", True)
                 out.append(Transition("", "", self.doc.loc(on)))
                 continue
-            out.append(Transition(outcome, target, self.doc.loc(on)))
+            bound, exhausted = self._bound(on)
+            out.append(Transition(outcome, target, self.doc.loc(on), bound, exhausted))
         return tuple(out)
+
+    def _bound(self, on: Any) -> tuple[int | None, str | None]:
+        """The ``max`` and ``exhausted`` of an ``<on>``: both or neither (else reported)."""
+        text, exhausted = on.get("max"), on.get("exhausted")
+        bound: int | None = None
+        if text is not None:
+            try:
+                bound = parse_integer(text)
+            except ValueError as e:
+                self.error(on, f"<on> attribute 'max': {e}", True)
+            else:
+                if bound < 1:
+                    self.error(on, f"<on> attribute 'max': '{short(text)}' is not valid; "
+                               "expected an integer of at least 1, such as 3", True)
+                    bound = None
+        if text is not None and exhausted is None:
+            self.error(on, f"<on outcome=\"{short(on.get('outcome') or '')}\" max=...> needs "
+                       "the attribute 'exhausted': the state to go to once the transition has "
+                       "been taken 'max' times")
+        if exhausted is not None and text is None:
+            self.error(on, "<on> attribute 'exhausted' needs 'max' (how many times the "
+                       "transition may be taken before 'exhausted' applies); add max=\"3\" "
+                       "or remove exhausted")
+        if text is None or exhausted is None:
+            return None, None
+        return bound, exhausted
 
     def description(self, el: Any) -> str:
         for d in child_elements(el):
@@ -432,7 +459,7 @@ def parse_task(data: bytes, filename: str, specs: Mapping[str, SkillSpec]) -> Ta
         raise TaskFormatError("", diags)
     return Task(name=root.get("name", ""), file=filename, loc=doc.loc(root), scene=scene,
                 hands=hands, initial=initial or "", states=task_states, success=success,
-                failure=failure, description=description)
+                failure=failure, description=description, any_hands=scene_reader.any_hands)
 
 
 def _pos(doc: SafeDocument, element: Any) -> tuple[int, int]:

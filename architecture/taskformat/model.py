@@ -27,11 +27,18 @@ class Location:
 
 @dataclass(frozen=True)
 class Transition:
-    """On ``outcome`` of the state's skill (or composite), go to ``target``."""
+    """On ``outcome`` of the state's skill (or composite), go to ``target``.
+
+    A bounded transition (``max`` set) is taken at most ``max`` times per run
+    of its machine (counted from the machine's entry); when the outcome
+    happens again, the machine goes to ``exhausted`` instead.
+    """
 
     outcome: str
     target: str
     loc: Location
+    max: int | None = None
+    exhausted: str | None = None
 
 
 StateKind = Literal["action", "composite", "final"]
@@ -83,6 +90,8 @@ class Task:
     failure: Condition | None = None
     description: str = ""
     format: str = FORMAT_VERSION
+    #: Hand roles declared ``<hand role=... arm="any"/>``: the compiler picks their arm.
+    any_hands: tuple[str, ...] = ()
 
     def state(self, state_id: str) -> State:
         for s in self.states:

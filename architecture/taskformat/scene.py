@@ -73,6 +73,7 @@ class SceneReader(Reader):
     def hands(self, root: Any) -> tuple[str, ...]:
         """The declared roles; none if one is invalid, so that uses are not blamed too."""
         roles: dict[str, Any] = {}
+        self.any_hands: tuple[str, ...] = ()  # roles declared arm="any"
         invalid = False
         for hands in (c for c in child_elements(root) if c.tag == "hands"):
             for h in child_elements(hands):
@@ -87,7 +88,10 @@ class SceneReader(Reader):
                                f"{self.doc.loc(roles[role]).line}); remove one")
                 else:
                     roles[role] = h
-        return () if invalid else tuple(roles)
+        if invalid:
+            return ()
+        self.any_hands = tuple(r for r, h in roles.items() if h.get("arm") == "any")
+        return tuple(roles)
 
     def scene(self, root: Any) -> tuple[SceneSpec, Names]:
         """The scene, and the names it declares (also of entries with mistakes)."""

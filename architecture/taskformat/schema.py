@@ -43,6 +43,8 @@ TYPE_WORDS = {
     "Size": "1 to 3 numbers in m: box \"x y z\", cylinder \"radius height\", sphere \"radius\"",
     "Shape": "box, cylinder or sphere",
     "FinalOutcome": "success or failure",
+    "PositiveInteger": "an integer of at least 1, such as 3",
+    "HandArm": "any (the compiler picks the arm that reaches)",
 }
 
 _ELEMENT_ATTR_RE = re.compile(r"^Element '([^']*)', attribute '([^']*)': (.*)$", re.DOTALL)
