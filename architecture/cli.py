@@ -153,7 +153,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = run_episode(
             loaded, robot, seed=args.seed, predict=not args.no_predict,
             real_time=args.real_time, trace_path=trace, bus=bus,
-            on_state=_state_printer(args.quiet),
+            on_state=_state_printer(args.quiet), max_state_entries=args.max_states,
         )
     _summary(result, trace)
     if result.fault:
@@ -254,6 +254,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--real-time", action="store_true",
                    help="pace the episode to the wall clock (for a real robot, or to watch)")
     r.add_argument("--quiet", action="store_true", help="print only the summary")
+    r.add_argument("--max-states", type=_positive, default=100, metavar="N",
+                   help="states the episode may enter before it counts as stuck in a loop "
+                        "(a task failure, exit 1; default 100)")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("sim", help="serve the simulated robot over the bus (its own process)")

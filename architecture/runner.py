@@ -241,6 +241,7 @@ def run_episode(
     trace_path: Path | None = None,
     bus: Any = None,
     on_state: Callable[[StateReport], None] | None = None,
+    max_state_entries: int = EpisodeOptions.max_state_entries,
 ) -> EpisodeResult:
     """Run one episode of ``loaded`` against ``robot``; write its trace; publish its events.
 
@@ -286,7 +287,8 @@ def run_episode(
             belief,
             kinematics_for(loaded.embodiment),
             sink=sink,
-            options=EpisodeOptions(seed=seed, predict=predict, real_time=real_time),
+            options=EpisodeOptions(seed=seed, predict=predict, real_time=real_time,
+                                   max_state_entries=max_state_entries),
             on_state=on_state,
         )
         return episode.run()

@@ -169,3 +169,14 @@ def test_a_fault_outside_an_episode_exits_3_with_its_place(error, printed, capsy
     monkeypatch.setattr(cli, "cmd_embodiments", fail)
     assert main(["embodiments"]) == 3
     assert capsys.readouterr().err.splitlines() == [printed]
+
+
+def test_a_task_stuck_in_a_loop_is_a_task_failure_exit_1_naming_the_loop(tmp_path, capsys):
+    loop = Path(__file__).parent / "data" / "episodes" / "loop.xml"
+    code = main(["run", str(loop), "--embodiment", "panda", "--quiet", "--max-states", "3",
+                 "--trace", str(tmp_path / "t.jsonl")])
+    out = capsys.readouterr().out
+    assert code == 1, out
+    assert "result: FAILED" in out and "fault:" not in out
+    assert "failure: stuck in a loop: more than 3 states entered without reaching a final " \
+           "state; the states poke repeated" in out

@@ -133,6 +133,57 @@ def test_failure_transition_and_retry_cycle():
     assert enters == ["a", "a", "b", "bad"]
 
 
+def test_a_bounded_transition_is_taken_max_times_then_the_exhausted_target():
+    retry = Transition("failure", "a", L(3), max=2, exhausted="bad")
+    a = State(id="a", kind="action", loc=L(3), skill="reach", params={"hand": "primary"},
+              transitions=(Transition("success", "done", L(3)), retry))
+    t = task([a, final("done", "success"), final("bad", "failure")])
+    ct = compile_task(t, emb(), SPECS)
+    rt = Scripted({"a": ["failure", "failure", "failure"]}, ticks=2)
+    R, F = Status.RUNNING, Status.FAILURE
+    # Each try of a: act tick 1 running, tick 2 done -> transition; three tries, then 'bad'.
+    assert run(ct, rt) == [R, R, R, R, R, R, F]
+    assert ct.outcome() == "failure"
+    assert [e for e in rt.log if e[0] in ("exit", "bound")] == [
+        ("exit", "a", "failure", "a"), ("bound", "a", 1, 2, False),
+        ("exit", "a", "failure", "a"), ("bound", "a", 2, 2, False),
+        ("exit", "a", "failure", "bad"), ("bound", "a", 2, 2, True),
+        ("exit", "bad", "failure", "None")]
+    assert "failure->a (max 2, then bad)" in ct.render()
+
+
+def test_a_retry_that_succeeds_stops_counting_and_unbounded_ones_are_not_counted():
+    retry = Transition("failure", "a", L(3), max=3, exhausted="bad")
+    a = State(id="a", kind="action", loc=L(3), skill="reach", params={"hand": "primary"},
+              transitions=(Transition("success", "done", L(3)), retry))
+    t = task([a, final("done", "success"), final("bad", "failure")])
+    ct = compile_task(t, emb(), SPECS)
+    rt = Scripted({"a": ["failure", "success"]})
+    assert run(ct, rt)[-1] == Status.SUCCESS
+    assert [e for e in rt.log if e[0] == "bound"] == [("bound", "a", 1, 3, False)]
+
+
+def test_bounds_count_per_run_of_their_machine():
+    # pick retries its grasp once; the task retries pick once. Each new run of pick
+    # starts its count again: 2 x 2 grasps before the task gives up.
+    inner = Transition("failure", "g", L(4), max=1, exhausted="ko")
+    g = State(id="g", kind="action", loc=L(4), skill="grasp", params={"hand": "primary"},
+              transitions=(Transition("success", "ok", L(4)), inner))
+    pick = State(id="pick", kind="composite", loc=L(2), initial="g",
+                 children=(g, final("ok", "success"), final("ko", "failure")),
+                 transitions=(Transition("success", "done", L(2)),
+                              Transition("failure", "pick", L(2), max=1, exhausted="bad")))
+    t = task([pick, final("done", "success"), final("bad", "failure")], initial="pick")
+    ct = compile_task(t, emb(), SPECS)
+    rt = Scripted({"pick/g": ["failure"] * 4})
+    assert run(ct, rt)[-1] == Status.FAILURE
+    assert [e[1] for e in rt.log if e[0] == "enter"] == [
+        "pick", "pick/g", "pick/g", "pick/ko", "pick", "pick/g", "pick/g", "pick/ko", "bad"]
+    assert [e[1:] for e in rt.log if e[0] == "bound"] == [
+        ("pick/g", 1, 1, False), ("pick/g", 1, 1, True), ("pick", 1, 1, False),
+        ("pick/g", 1, 1, False), ("pick/g", 1, 1, True), ("pick", 1, 1, True)]
+
+
 def test_composite_outcome_drives_parent_transition():
     pick = State(id="pick", kind="composite", loc=L(2), initial="a",
                  children=(action("a", "reach", 3, success="ok", failure="ko"),

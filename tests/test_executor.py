@@ -198,3 +198,37 @@ def test_a_skill_that_crashes_is_a_skill_error_at_its_state(panda, predict, monk
         assert (end["fault_type"], end["fault_cause"]) == ("SkillError", "ZeroDivisionError")
     finally:
         world.close()
+
+
+def test_a_bounded_retry_ends_in_its_exhausted_state_with_the_counts_traced(panda):
+    result, sink, world = episode(panda, "bounded_poke.xml")
+    try:
+        # The poke ends in contact every time (predicted, so skipped): two retries, then
+        # the bound sends the task to 'gave_up', a final failure: a task failure, no fault.
+        assert not result.success and result.outcome == "failure"
+        assert result.fault is None and result.failure is None
+        exits = [(x["path"], x["next"], x.get("count"), x.get("max"), x.get("exhausted"))
+                 for x in sink.of("state_exit")]
+        assert exits == [("poke", "poke", 1, 2, False), ("poke", "poke", 2, 2, False),
+                         ("poke", "gave_up", 2, 2, True), ("gave_up", None, None, None, None)]
+        assert all(r.skipped and r.actual == "contact" for r in result.states)
+    finally:
+        world.close()
+
+
+@pytest.mark.slow
+def test_one_fragment_moves_two_objects_in_an_episode(panda):
+    result, sink, world = episode(panda, "pick_two.xml")
+    try:
+        assert result.success, (result.fault, result.failure, result.conditions)
+        assert result.surprises == []
+        grasped = [e["params"]["object"] for e in sink.of("state_enter")
+                   if e.get("skill") == "haptic_grasp"]
+        assert grasped == ["cube_a", "cube_b"]
+        # Moved in physics: the robot's vision (2 mm noise) sees each cube on its marker.
+        seen = world.observe_objects()
+        for cube, goal in (("cube_a", (0.1, 0.25)), ("cube_b", (0.25, 0.05))):
+            x, y, _ = seen[cube].pose.position
+            assert np.hypot(x - goal[0], y - goal[1]) < 0.03, (cube, x, y)
+    finally:
+        world.close()

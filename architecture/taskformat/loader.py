@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import difflib
 import inspect
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,7 @@ from forethought.architecture.taskformat.model import (
 )
 from forethought.architecture.taskformat.safe_xml import (
     MAX_BYTES,
+    Report,
     Reporter,
     SafeDocument,
     parse_safe,
@@ -356,9 +358,20 @@ class _Builder(Reader):
             return None
         if not _check_version(doc, self.load.reporter):
             return None
-        schema.validate(doc, self.load.reporter)
-        schema.check_structure(doc, self.load.reporter)
-        sub = _Builder(doc, self.load, self.names, (*self.stack, target))
+        args = self._arguments(el, doc, href)
+        if args is None:  # a childless stand-in under the right id: reported once
+            return State(id=el.get("id") or root.get("id", ""), kind="composite",
+                         loc=self.doc.loc(el), transitions=self.transitions(el))
+        load = self.load
+        if args:
+            given = ", ".join(f"{k}={short(v, 20)}" for k, v in args.items())
+            where = f"{el.get('id') or root.get('id', '')}"
+            load = _Load(self.load.specs, _InFragment(self.load.reporter.reports, filename,
+                         f" (in '{where}', included at {self.doc.loc(el)} with {given})"),
+                         self.load.root_dir)
+        schema.validate(doc, load.reporter)
+        schema.check_structure(doc, load.reporter)
+        sub = _Builder(doc, load, self.names, (*self.stack, target))
         for on in child_elements(root):
             if on.tag == "on":
                 sub.error(on, "an included composite has no transitions of its own; put the "
@@ -367,6 +380,49 @@ class _Builder(Reader):
         return State(id=sid, kind="composite", loc=self.doc.loc(el),
                      transitions=self.transitions(el), initial=root.get("initial"),
                      children=sub.machine(root), description=sub.description(root))
+
+    def _arguments(self, el: Any, doc: SafeDocument, href: str) -> dict[str, str] | None:
+        """Check the ``<arg>`` of an include against the fragment's; substitute them.
+
+        Returns the arguments (name -> value, defaults filled in), or ``None``
+        after reporting a problem (the include is then left out, so that its
+        unsubstituted ``${...}`` are not blamed again).
+        """
+        declared: dict[str, Any] = {}
+        for d in child_elements(doc.root):
+            if d.tag == "arg" and d.get("name") is not None:
+                if d.get("name") in declared:
+                    self.load.reporter.add(doc.loc(d), f"argument '{d.get('name')}' is "
+                                           "declared twice; keep one")
+                declared.setdefault(d.get("name"), d)
+        given: dict[str, str] = {}
+        ok = True
+        for a in child_elements(el):
+            name, value = a.get("name"), a.get("value")
+            if a.tag != "arg" or name is None or value is None:
+                continue  # not an argument, or one the schema reports
+            if name in given:
+                self.error(a, f"<include href='{short(href)}'>: argument '{name}' is given "
+                           "twice; keep one")
+                ok = False
+            elif name not in declared:
+                known = tuple(declared)
+                self.error(a, f"<include href='{short(href)}'>: the fragment has no argument "
+                           f"'{short(name)}'{did_you_mean(name, known)}; its arguments are: "
+                           f"{', '.join(known) or 'none'}")
+                ok = False
+            given[name] = value
+        for name, d in declared.items():
+            if name not in given and d.get("default") is not None:
+                given[name] = d.get("default")
+            elif name not in given:
+                self.error(el, f"<include href='{short(href)}'>: the fragment needs the "
+                           f"argument '{name}'; add <arg name=\"{name}\" value=\"...\"/>")
+                ok = False
+        if not ok:
+            return None
+        args = {n: v for n, v in given.items() if n in declared}
+        return args if substitute(doc, args, self.load.reporter) else None
 
     def _resolve(self, el: Any, href: str) -> Path | None:
         if "://" in href or href.startswith(("/", "\\")) or Path(href).is_absolute():
@@ -383,6 +439,69 @@ class _Builder(Reader):
             self.error(el, f"<include href='{short(href)}'>: no such file ({target})")
             return None
         return target
+
+
+_REFERENCE_RE = re.compile(r"\$(\$|\{([^}]*)\}?)")
+
+
+def substitute(doc: SafeDocument, args: Mapping[str, str], reporter: Reporter) -> bool:
+    """Replace ``${name}`` by ``args[name]`` in every attribute value of a fragment.
+
+    ``$$`` stands for one ``$``. The root's ``<arg>`` declarations are left
+    as they are. A reference to an undeclared argument, or an unclosed
+    ``${``, is reported at its element; returns ``False`` if there was one.
+    """
+    ok = True
+    skip = {d for d in child_elements(doc.root) if d.tag == "arg"}
+    for element in doc.root.iter():
+        if not isinstance(element.tag, str) or element in skip:
+            continue
+        for attr, text in element.attrib.items():
+            if "$" not in text:
+                continue
+            new, problems = substitute_text(text, args)
+            element.set(attr, new)
+            for message in problems:
+                reporter.add(doc.loc(element), f"<{element.tag}> attribute '{attr}': {message}")
+                ok = False
+    return ok
+
+
+def substitute_text(text: str, args: Mapping[str, str]) -> tuple[str, list[str]]:
+    """``text`` with its ``${name}`` replaced from ``args`` (``$$`` is ``$``), and the problems."""
+    problems: list[str] = []
+
+    def value(m: re.Match[str]) -> str:
+        if m.group(1) == "$":
+            return "$"
+        name = m.group(2)
+        if not m.group(1).endswith("}"):
+            problems.append("'${' is not closed; write ${name}, or $$ for a '$'")
+            return m.group(0)
+        if name not in args:
+            problems.append(f"'${{{short(name)}}}' is not an argument of this fragment"
+                            f"{did_you_mean(name, args)}; declared: {', '.join(args) or 'none'} "
+                            f"(declare it with <arg name=\"{short(name)}\"/> at the top of the "
+                            "fragment)")
+            return m.group(0)
+        return args[name]
+
+    return _REFERENCE_RE.sub(value, text), problems
+
+
+class _InFragment(Reporter):
+    """The load's reporter, adding which include of a fragment a problem in it comes from."""
+
+    def __init__(self, reports: list[Report], file: str, context: str) -> None:
+        super().__init__(reports)
+        self.file = file
+        self.context = context
+
+    def add(self, loc: Location, message: str, covered: bool = False, schema: bool = False,
+            content: bool = False) -> None:
+        if loc.file == self.file:
+            message += self.context
+        super().add(loc, message, covered, schema, content)
 
 
 def _display_name(including: str, href: str) -> str:
