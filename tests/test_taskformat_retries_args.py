@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 from conftest_taskformat import skill_specs
-from test_taskformat_errors import PICK, assert_at, errors_of, mutate, only, start_tag_pos
+from test_taskformat_errors import assert_at, errors_of, mutate, only, start_tag_pos
 
 from forethought.architecture.interfaces.errors import TaskFormatError
 from forethought.architecture.taskformat import load_task
