@@ -54,14 +54,47 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _err(str(d))
     if problems:
         return EXIT_INPUT
+    if args.embodiment:
+        return _validate_on(args)
     print(f"{len(args.files)} file(s) valid")
     return EXIT_OK
+
+
+def _validate_on(args: argparse.Namespace) -> int:
+    """Compile each (valid) file for ``--embodiment``; print its choices and reach warnings."""
+    from forethought.architecture.runner import load_all
+
+    problems: list[Any] = []
+    for f in args.files:
+        try:
+            loaded = load_all(f, args.embodiment, roles=args.role)
+        except InputError as err:
+            problems.extend(err.diagnostics or [str(err)])
+            continue
+        _report_compiled(loaded.compiled)
+    for d in problems:
+        _err(str(d))
+    if problems:
+        return EXIT_INPUT
+    print(f"{len(args.files)} file(s) valid for embodiment '{args.embodiment}'")
+    return EXIT_OK
+
+
+def _report_compiled(compiled: Any) -> None:
+    """The arms chosen for roles declared arm="any" (stdout) and reach warnings (stderr)."""
+    from forethought.architecture.compiler import reachability_warnings
+
+    for c in compiled.role_choices:
+        print(f"role {c.role} -> {c.arm} (arm=\"any\": {c.reason})", flush=True)
+    for d in reachability_warnings(compiled):
+        _err(str(d))
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
     from forethought.architecture.runner import load_all
 
     loaded = load_all(args.task, args.embodiment, roles=args.role)
+    _report_compiled(loaded.compiled)
     print(loaded.compiled.render(args.format))
     return EXIT_OK
 
@@ -142,6 +175,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         ctx = remote_robot(loaded, args.seed, args.connect, args.listen)
     else:
         ctx = local_robot(loaded, args.seed, args.listen)
+    _report_compiled(loaded.compiled)
     with ctx as parts:
         bus, robot = parts[0], parts[1]
         if not args.quiet:
@@ -222,6 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check task files; print every error as FILE:LINE:COL")
     v.add_argument("files", nargs="+", metavar="FILE")
+    v.add_argument("--embodiment", help="also compile for this embodiment (a shipped name or a "
+                   "TOML path): its errors, and warnings for targets out of reach")
+    v.add_argument("--role", action="append", default=[], metavar="ROLE=ARM", help=ROLE_HELP)
     v.set_defaults(func=cmd_validate)
 
     c = sub.add_parser("compile", help="print the behaviour tree of a task on an embodiment")

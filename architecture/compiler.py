@@ -23,7 +23,7 @@ tests), so the same tree is printed by ``forethought compile`` and ticked by
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -37,6 +37,7 @@ from forethought.architecture.interfaces.errors import (
     RuntimeFault,
     did_you_mean,
 )
+from forethought.architecture.reachability import RoleChoice, choose_arms, reach_warnings
 from forethought.architecture.taskformat.model import Location, State, Task, Transition
 
 Outcomes = dict[str, str]
@@ -253,6 +254,8 @@ class CompiledTask:
     root: StateMachine
     states: dict[str, CompiledState]
     binding: _Binding = field(repr=False, default_factory=_Binding)
+    #: Roles declared arm="any" and the arm the compiler gave each (``embodiment.roles``).
+    role_choices: list[RoleChoice] = field(default_factory=list)
 
     def bind(self, runtime: StateRuntime) -> None:
         self.binding.runtime = runtime
@@ -548,9 +551,22 @@ def _build_substitution(
 
 
 def compile_task(
-    task: Task, embodiment: EmbodimentSpec, specs: Mapping[str, SkillSpec] | None = None
+    task: Task,
+    embodiment: EmbodimentSpec,
+    specs: Mapping[str, SkillSpec] | None = None,
+    keep_roles: Collection[str] = (),
 ) -> CompiledTask:
-    """Check ``task`` against ``embodiment`` and build its tree; raise CompileError listing all."""
+    """Check ``task`` against ``embodiment`` and build its tree; raise CompileError listing all.
+
+    A hand role the task declares ``arm="any"`` goes to the arm that reaches
+    its targets in the task's scene (:func:`reachability.choose_arms`), unless
+    it is in ``keep_roles`` (mapped explicitly, e.g. by ``--role``); the
+    compiled task's ``embodiment`` carries the resulting roles and
+    ``role_choices`` says what was chosen and why.
+    """
+    choices: list[RoleChoice] = []
+    if task.any_hands:
+        embodiment, choices = choose_arms(task, embodiment, _skill_specs(specs), keep_roles)
     problems, resolved = check(task, embodiment, specs)
     if problems:
         raise CompileError("", sorted(problems))
@@ -558,4 +574,15 @@ def compile_task(
     root = _build_machine(
         f"{task.name} on {embodiment.name}", "", task.initial, task.states, resolved, binding
     )
-    return CompiledTask(task, embodiment, root, resolved, binding)
+    return CompiledTask(task, embodiment, root, resolved, binding, choices)
+
+
+def reachability_warnings(
+    compiled: CompiledTask, specs: Mapping[str, SkillSpec] | None = None
+) -> list[Diagnostic]:
+    """Located warnings for state targets out of reach of their arm (:mod:`.reachability`)."""
+    arms: dict[str, str | None] = {}
+    for path, cs in compiled.states.items():
+        arms[path] = cs.arm
+        arms.setdefault(path.rpartition("/")[0], cs.arm)  # a substituted state's steps
+    return reach_warnings(compiled.task, compiled.embodiment, arms, _skill_specs(specs))

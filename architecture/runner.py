@@ -60,7 +60,10 @@ def load_all(
 
     Task, embodiment and scenario are all loaded even when one fails, so that
     one run reports every problem of its input at once (InputError). ``roles``
-    are ``ROLE=ARM`` overrides of the embodiment's hand-role mapping.
+    are ``ROLE=ARM`` overrides of the embodiment's hand-role mapping; a role
+    overridden so is kept even where the task declares it ``arm="any"``.
+    ``Loaded.embodiment`` is the compiled one: its roles include the arms the
+    compiler chose for ``arm="any"`` (``compiled.role_choices``).
     """
     problems: list[Diagnostic] = []
 
@@ -81,8 +84,9 @@ def load_all(
         problems.extend(_scenario_objects(scenario, task, scenario_ref))
     if problems:
         raise InputError("", problems)
-    compiled = compile_task(task, embodiment)
-    return Loaded(task, embodiment, scenario, compiled)
+    keep = [item.partition("=")[0].strip() for item in roles]
+    compiled = compile_task(task, embodiment, keep_roles=keep)
+    return Loaded(task, compiled.embodiment, scenario, compiled)
 
 
 def _scenario_objects(scenario: Scenario, task: Task, ref: str) -> list[Diagnostic]:
@@ -274,6 +278,10 @@ def run_episode(
             task_file=Path(loaded.task.file).name,
             embodiment=loaded.embodiment.name,
             roles=dict(loaded.embodiment.roles),
+            # Only when the task declares a role arm="any": nominal traces stay as they were.
+            **({"role_choices": {c.role: {"arm": c.arm, "reason": c.reason}
+                                 for c in loaded.compiled.role_choices}}
+               if loaded.compiled.role_choices else {}),
             scenario=loaded.scenario.name,
             seed=seed,
             predict=predict,
