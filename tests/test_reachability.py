@@ -215,3 +215,30 @@ def test_the_choice_is_traced_and_the_episode_acts_with_the_chosen_arm(tmp_path,
     assert [e["arm"] for e in events if e["event"] == "state_enter" and "arm" in e] == ["right"]
     # The right hand is over the cube (offset 0.12 m) in physics.
     assert np.hypot(tip[0] - 0.1, tip[1] + 0.45) < 0.02 and abs(tip[2] - 0.145) < 0.03
+
+
+def far_panda(tmp_path: Path):
+    """A Panda on a 6 cm pedestal at the far edge of a larger table, facing -x."""
+    from forethought.architecture import embodiments
+
+    text = (Path(embodiments.__file__).parent / "panda.toml").read_text()
+    text = text.replace('name = "panda"\n', 'name = "panda_far"\n', 1)
+    text = re.sub(r"^base_position = \[.*?\]", "base_position = [0.75, 0.0, 0.06]", text,
+                  flags=re.M)
+    text = re.sub(r"^base_rpy = \[.*?\]", "base_rpy = [0.0, 0.0, 3.141592653589793]", text,
+                  flags=re.M)
+    text = re.sub(r"^table_size = \[.*?\]", "table_size = [1.8, 1.0, 0.05]", text, flags=re.M)
+    path = tmp_path / "panda_far.toml"
+    path.write_text(text)
+    return load_embodiment(path)
+
+
+def test_a_robot_mounted_the_other_way_round_gets_its_own_reach(tmp_path):
+    robot = far_panda(tmp_path)
+    near = write(tmp_path, (0.1, 0.0), (0.0, -0.2), name="near.xml")
+    assert reachability_warnings(compile_task(load_task(near), robot)) == []
+    # 1.5 m from this base is behind the single Panda's: x = -0.75.
+    behind = write(tmp_path, (-0.75, 0.0), name="behind.xml")
+    warnings = reachability_warnings(compile_task(load_task(behind), robot))
+    assert warnings and all("'cube'" in d.message and "panda_far" in d.message
+                            for d in warnings)
