@@ -107,7 +107,8 @@ def run_episode(
     task_obj = task if isinstance(task, Task) else load_task(task)
     robot = embodiment if isinstance(embodiment, EmbodimentSpec) else load_embodiment(embodiment)
     world = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    loaded = Loaded(task_obj, robot, world, _compile(task_obj, robot))
+    compiled = _compile(task_obj, robot)  # its embodiment has the roles of arm="any" chosen
+    loaded = Loaded(task_obj, compiled.embodiment, world, compiled)
     with local_robot(loaded, seed) as (bus, remote, _timer):
         return _run_loaded(loaded, remote, seed=seed, predict=predict,
                            trace_path=Path(trace) if trace is not None else None,
