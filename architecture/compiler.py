@@ -23,7 +23,7 @@ tests), so the same tree is printed by ``forethought compile`` and ticked by
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -37,6 +37,7 @@ from forethought.architecture.interfaces.errors import (
     RuntimeFault,
     did_you_mean,
 )
+from forethought.architecture.reachability import RoleChoice, choose_arms, reach_warnings
 from forethought.architecture.taskformat.model import Location, State, Task, Transition
 
 Outcomes = dict[str, str]
@@ -51,6 +52,20 @@ class CompiledState:
     implementation: str  # registry name of the skill that runs
     spec: SkillSpec
     arm: str | None  # the arm the state's hand role maps to
+
+
+@dataclass(frozen=True)
+class Traversal:
+    """How often a bounded transition has been taken in the current run of its machine.
+
+    ``count`` includes this traversal; when ``exhausted`` is true the bound
+    ``max`` had been reached (``count == max``) and the machine went to the
+    transition's ``exhausted`` target instead of its ``goto``.
+    """
+
+    count: int
+    max: int
+    exhausted: bool
 
 
 class StateRuntime(Protocol):
@@ -68,7 +83,8 @@ class StateRuntime(Protocol):
 
     def perceive(self, cs: CompiledState) -> str: ...
 
-    def exit(self, path: str, outcome: str, target: str | None) -> None: ...
+    def exit(self, path: str, outcome: str, target: str | None,
+             bound: Traversal | None = None) -> None: ...
 
 
 class _Binding:
@@ -149,6 +165,11 @@ class StateMachine(py_trees.composites.Composite):
     on the next tick). A final state ends the machine: SUCCESS for outcome
     ``success``, FAILURE otherwise; the machine's own outcome is recorded under
     its path so that a parent machine can take its transitions.
+
+    A bounded transition (``max``) is counted per run of the machine: the
+    counts start at zero whenever the machine is entered, and once a
+    transition has been taken ``max`` times its outcome leads to its
+    ``exhausted`` target instead.
     """
 
     def __init__(
@@ -156,15 +177,17 @@ class StateMachine(py_trees.composites.Composite):
         name: str,
         path: str,
         initial: str,
-        states: Mapping[str, tuple[py_trees.behaviour.Behaviour, str, Mapping[str, str]]],
+        states: Mapping[
+            str, tuple[py_trees.behaviour.Behaviour, str, Mapping[str, Transition]]],
         binding: _Binding,
     ) -> None:
         super().__init__(name, [node for node, _, _ in states.values()])
         self.path = path
         self.initial = initial
-        self.states = dict(states)  # id -> (node, path, transitions outcome -> id)
+        self.states = dict(states)  # id -> (node, path, transitions outcome -> Transition)
         self.binding = binding
         self.current_id: str | None = None
+        self.counts: dict[tuple[str, str], int] = {}  # (state id, outcome) -> traversals
 
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
         if self.status != Status.RUNNING:
@@ -172,6 +195,7 @@ class StateMachine(py_trees.composites.Composite):
                 if child.status != Status.INVALID:
                     child.stop(Status.INVALID)
             self.current_id = self.initial
+            self.counts = {}
             if self.path:
                 self.binding.rt(self.path).enter(self.path, "composite", None)
             self.initialise()
@@ -194,14 +218,26 @@ class StateMachine(py_trees.composites.Composite):
             self.stop(Status.SUCCESS if outcome == "success" else Status.FAILURE)
             yield self
             return
-        target = transitions.get(outcome)
-        if target is None:
+        transition = transitions.get(outcome)
+        if transition is None:
             raise RuntimeFault(f"no transition for outcome '{outcome}'", path=child_path)
-        self.binding.rt(child_path).exit(child_path, outcome, target)
+        target, bound = self._follow(self.current_id, transition)
+        self.binding.rt(child_path).exit(child_path, outcome, target, bound)
         node.stop(Status.INVALID)
         self.current_id = target
         self.status = Status.RUNNING
         yield self
+
+    def _follow(self, state_id: str, t: Transition) -> tuple[str, Traversal | None]:
+        """The target of ``t`` from ``state_id``, counting it if it is bounded."""
+        if t.max is None or t.exhausted is None:
+            return t.target, None
+        key = (state_id, t.outcome)
+        taken = self.counts.get(key, 0)
+        if taken >= t.max:
+            return t.exhausted, Traversal(taken, t.max, True)
+        self.counts[key] = taken + 1
+        return t.target, Traversal(taken + 1, t.max, False)
 
     def stop(self, new_status: Status = Status.INVALID) -> None:
         if new_status == Status.INVALID:
@@ -218,6 +254,8 @@ class CompiledTask:
     root: StateMachine
     states: dict[str, CompiledState]
     binding: _Binding = field(repr=False, default_factory=_Binding)
+    #: Roles declared arm="any" and the arm the compiler gave each (``embodiment.roles``).
+    role_choices: list[RoleChoice] = field(default_factory=list)
 
     def bind(self, runtime: StateRuntime) -> None:
         self.binding.runtime = runtime
@@ -442,8 +480,14 @@ def _split_where(where: str, default_file: str) -> tuple[str, int, int]:
 # --------------------------------------------------------------------------- building
 
 
+def _arrow(t: Transition) -> str:
+    if t.max is not None and t.exhausted is not None:
+        return f"{t.outcome}->{t.target} (max {t.max}, then {t.exhausted})"
+    return f"{t.outcome}->{t.target}"
+
+
 def _label(state: State, extra: str = "") -> str:
-    arrows = " | ".join(f"{t.outcome}->{t.target}" for t in state.transitions)
+    arrows = " | ".join(_arrow(t) for t in state.transitions)
     return f"{state.id}{extra} [{arrows}]" if arrows else f"{state.id}{extra}"
 
 
@@ -455,10 +499,10 @@ def _build_machine(
     resolved: Mapping[str, CompiledState],
     binding: _Binding,
 ) -> StateMachine:
-    children: dict[str, tuple[py_trees.behaviour.Behaviour, str, dict[str, str]]] = {}
+    children: dict[str, tuple[py_trees.behaviour.Behaviour, str, dict[str, Transition]]] = {}
     for s in states:
         spath = f"{path}/{s.id}" if path else s.id
-        transitions = {t.outcome: t.target for t in s.transitions}
+        transitions = {t.outcome: t for t in s.transitions}
         node: py_trees.behaviour.Behaviour
         if s.kind == "final":
             node = Final(f"{s.id} (final: {s.outcome})", spath, str(s.outcome), binding)
@@ -507,9 +551,22 @@ def _build_substitution(
 
 
 def compile_task(
-    task: Task, embodiment: EmbodimentSpec, specs: Mapping[str, SkillSpec] | None = None
+    task: Task,
+    embodiment: EmbodimentSpec,
+    specs: Mapping[str, SkillSpec] | None = None,
+    keep_roles: Collection[str] = (),
 ) -> CompiledTask:
-    """Check ``task`` against ``embodiment`` and build its tree; raise CompileError listing all."""
+    """Check ``task`` against ``embodiment`` and build its tree; raise CompileError listing all.
+
+    A hand role the task declares ``arm="any"`` goes to the arm that reaches
+    its targets in the task's scene (:func:`reachability.choose_arms`), unless
+    it is in ``keep_roles`` (mapped explicitly, e.g. by ``--role``); the
+    compiled task's ``embodiment`` carries the resulting roles and
+    ``role_choices`` says what was chosen and why.
+    """
+    choices: list[RoleChoice] = []
+    if task.any_hands:
+        embodiment, choices = choose_arms(task, embodiment, _skill_specs(specs), keep_roles)
     problems, resolved = check(task, embodiment, specs)
     if problems:
         raise CompileError("", sorted(problems))
@@ -517,4 +574,15 @@ def compile_task(
     root = _build_machine(
         f"{task.name} on {embodiment.name}", "", task.initial, task.states, resolved, binding
     )
-    return CompiledTask(task, embodiment, root, resolved, binding)
+    return CompiledTask(task, embodiment, root, resolved, binding, choices)
+
+
+def reachability_warnings(
+    compiled: CompiledTask, specs: Mapping[str, SkillSpec] | None = None
+) -> list[Diagnostic]:
+    """Located warnings for state targets out of reach of their arm (:mod:`.reachability`)."""
+    arms: dict[str, str | None] = {}
+    for path, cs in compiled.states.items():
+        arms[path] = cs.arm
+        arms.setdefault(path.rpartition("/")[0], cs.arm)  # a substituted state's steps
+    return reach_warnings(compiled.task, compiled.embodiment, arms, _skill_specs(specs))

@@ -85,22 +85,24 @@ def test_without_prediction_the_action_is_tried_for_real(panda):
         world.close()
 
 
-def test_a_task_that_loops_without_progress_ends_in_a_fault(panda):
+def test_a_task_that_loops_without_progress_ends_as_a_task_failure_naming_the_loop(panda):
     result, sink, world = episode(panda, "loop.xml", max_state_entries=4)
     try:
         assert not result.success
-        assert result.fault == ("poke (reach): RuntimeFault: more than 4 states entered; "
-                                "does the task loop without progress?")
-        error = result.error
-        assert type(error) is RuntimeFault and error.cause is None
-        assert (error.path, error.state, error.skill) == ("poke", "poke", "reach")
-        assert error.message == "more than 4 states entered; does the task loop without progress?"
+        # Not a fault: the task's own loop, so the run exits 1 (failed), not 3 (fault).
+        assert result.fault is None and result.error is None
+        assert result.failure == (
+            "stuck in a loop: more than 4 states entered without reaching a final state; "
+            "the states poke repeated (5 times); bound the transition that closes the loop "
+            "(<on ... max=\"3\" exhausted=\"...\"/>) or give it a way out")
         assert sink.events[-1][0] == "episode_end"
         end = sink.events[-1][1]
-        assert end["fault"] == result.fault
-        assert {k: v for k, v in end.items() if k.startswith("fault_")} == {
-            "fault_type": "RuntimeFault", "fault_path": "poke", "fault_state": "poke",
-            "fault_skill": "reach", "fault_cause": None}
+        assert end["failure"] == result.failure and end["fault"] is None
+        assert not [k for k in end if k.startswith("fault_")]
+        # The fifth entry of poke hit the budget: it is neither recorded as entered nor
+        # predicted.
+        assert [e["path"] for e in sink.of("state_enter")] == ["poke"] * 4
+        assert len(sink.of("prediction")) == 4
     finally:
         world.close()
 
@@ -194,5 +196,39 @@ def test_a_skill_that_crashes_is_a_skill_error_at_its_state(panda, predict, monk
         assert not sink.of("outcome")  # the first state never finished
         end = sink.events[-1][1]
         assert (end["fault_type"], end["fault_cause"]) == ("SkillError", "ZeroDivisionError")
+    finally:
+        world.close()
+
+
+def test_a_bounded_retry_ends_in_its_exhausted_state_with_the_counts_traced(panda):
+    result, sink, world = episode(panda, "bounded_poke.xml")
+    try:
+        # The poke ends in contact every time (predicted, so skipped): two retries, then
+        # the bound sends the task to 'gave_up', a final failure: a task failure, no fault.
+        assert not result.success and result.outcome == "failure"
+        assert result.fault is None and result.failure is None
+        exits = [(x["path"], x["next"], x.get("count"), x.get("max"), x.get("exhausted"))
+                 for x in sink.of("state_exit")]
+        assert exits == [("poke", "poke", 1, 2, False), ("poke", "poke", 2, 2, False),
+                         ("poke", "gave_up", 2, 2, True), ("gave_up", None, None, None, None)]
+        assert all(r.skipped and r.actual == "contact" for r in result.states)
+    finally:
+        world.close()
+
+
+@pytest.mark.slow
+def test_one_fragment_moves_two_objects_in_an_episode(panda):
+    result, sink, world = episode(panda, "pick_two.xml")
+    try:
+        assert result.success, (result.fault, result.failure, result.conditions)
+        assert result.surprises == []
+        grasped = [e["params"]["object"] for e in sink.of("state_enter")
+                   if e.get("skill") == "haptic_grasp"]
+        assert grasped == ["cube_a", "cube_b"]
+        # Moved in physics: the robot's vision (2 mm noise) sees each cube on its marker.
+        seen = world.observe_objects()
+        for cube, goal in (("cube_a", (0.1, 0.25)), ("cube_b", (0.25, 0.05))):
+            x, y, _ = seen[cube].pose.position
+            assert np.hypot(x - goal[0], y - goal[1]) < 0.03, (cube, x, y)
     finally:
         world.close()
