@@ -32,6 +32,12 @@ from forethought.architecture.configcheck import (
     resolve_config,
 )
 from forethought.architecture.embodiment_info import derive_capabilities
+from forethought.architecture.gripper_model import (
+    GEOMETRY_KEYS,
+    FingerGeometry,
+    GripperContext,
+    check_gripper,
+)
 from forethought.architecture.interfaces import (
     ArmSpec,
     ControllerSpec,
@@ -106,7 +112,7 @@ _ARM_KEYS = ("name", "model", "joints", "tip_frame", "wrist_joint", "home", "low
              "velocity_limits", "effort_limits")
 _LIMIT_KEYS = ("lower", "upper", "velocity_limits", "effort_limits")
 _GRIPPER_KEYS = ("name", "arm", "type", "joints", "finger_links", "tactile_links", "max_width",
-                 "min_width", "max_force", "max_speed", "finger_friction")
+                 "min_width", "max_force", "max_speed", "finger_friction", *GEOMETRY_KEYS)
 _SENSOR_KEYS = ("vision_position_std", "force_std", "joint_position_std")
 _CONTROLLER_KEYS = ("physics_dt", "control_substeps", "position_gain", "velocity_gain",
                     "max_joint_step", "rate_margin")
@@ -119,6 +125,9 @@ class _ArmNames:
 
     urdf: UrdfModel | None = None
     joints: tuple[str, ...] | None = None  # set once they are known to be in the model
+    path: str = ""  # e.g. "arms[0]"
+    tip: str | None = None  # set once the tip frame is known to be in the model
+    wrist: str | None = None
 
 
 class _EmbodimentReader:
@@ -228,7 +237,7 @@ class _EmbodimentReader:
             c.unknown_keys(a, p, _ARM_KEYS)
             name = c.string(a, "name", p)
             c.unique_name(name, p, seen, "arm")
-            names = _ArmNames()
+            names = _ArmNames(path=p)
             if name is not None:
                 self.arm_names.setdefault(name, names)
             arm = self.arm(a, p, name, names)
@@ -267,6 +276,7 @@ class _EmbodimentReader:
             ok = False
         if not ok or tip is None or not self.chain_ok(urdf, joints, tip, wrist, p):
             return None
+        names.tip, names.wrist = tip, wrist
         limits = self.limits(urdf, joints, narrowed, p)
         if limits is None or home is None or name is None or model is None:
             return None
@@ -439,31 +449,45 @@ class _EmbodimentReader:
         max_force = c.number(g, "max_force", p, unit="N", gt=0.0)
         max_speed = c.number(g, "max_speed", p, unit="m/s", gt=0.0)
         friction = c.number(g, "finger_friction", p, 1.0, gt=0.0)
+        given = {k: c.number(g, k, p, unit="m", gt=None if k == "finger_reach" else 0.0)
+                 if k in g else None for k in GEOMETRY_KEYS}
         if tactile is not None and fingers is not None:
             for i, link in enumerate(tactile):
                 if link not in fingers:
                     c.error(f"{p}.tactile_links[{i}]",
                             f"'{link}' is not one of {p}.finger_links")
-        if arm is not None and joints is not None and fingers is not None:
-            self.gripper_names(arm, joints, fingers, p)
+        geometry: FingerGeometry | None = None
+        if arm is not None and joints is not None and fingers is not None \
+                and self.gripper_names(arm, joints, fingers, p):
+            names = self.arm_names[arm]
+            if names.urdf is not None and names.joints is not None and names.tip is not None:
+                ctx = GripperContext(names.urdf, names.path, names.joints, names.tip,
+                                     names.wrist)
+                geometry = check_gripper(c, ctx, p, joints, fingers, min_width, max_width, given)
         if len(c.diagnostics) > n_errors or arm is None or name is None or joints is None \
                 or fingers is None or tactile is None or max_width is None \
                 or min_width is None or max_force is None or max_speed is None \
-                or friction is None:
+                or friction is None or geometry is None:
             return None
         return GripperSpec(name=name, arm=arm, type="parallel", joints=joints,
                            finger_links=fingers, tactile_links=tactile, max_width=max_width,
                            min_width=min_width, max_force=max_force, max_speed=max_speed,
-                           finger_friction=friction)
+                           finger_friction=friction, palm_depth=geometry.palm_depth,
+                           finger_reach=geometry.finger_reach, pad_length=geometry.pad_length,
+                           finger_width=geometry.finger_width)
 
     def gripper_names(self, arm: str, joints: Sequence[str], fingers: Sequence[str],
-                      p: str) -> None:
-        """Finger joints and links exist in the arm's model, below the arm's last joint."""
+                      p: str) -> bool:
+        """Finger joints and links exist in the arm's model, below the arm's last joint.
+
+        Returns whether all of them do (so the gripper contract can be checked).
+        """
         c = self.check
+        n_errors = len(c.diagnostics)
         names = self.arm_names[arm]
         urdf = names.urdf
         if urdf is None:
-            return  # the arm's model is wrong: reported with the arm
+            return False  # the arm's model is wrong: reported with the arm
         label = urdf_label(urdf)
         if self.known_joints(urdf, joints, f"{p}.joints", label) and names.joints:
             last = urdf.joints[names.joints[-1]]
@@ -477,6 +501,7 @@ class _EmbodimentReader:
             if link not in urdf.links:
                 c.error(f"{p}.finger_links[{i}]", f"link '{link}' is not in {label}"
                                                   f"{did_you_mean(link, urdf.links)}")
+        return len(c.diagnostics) == n_errors and names.joints is not None
 
     # ------------------------------------------------------------------ small tables
     def str_table(self, data: Mapping[str, Any], key: str) -> dict[str, str] | None:

@@ -185,6 +185,9 @@ def test_config_narrows_the_urdf_limits(tmp_path: Path) -> None:
 def test_relative_model_path_resolves_against_the_config_folder(tmp_path: Path) -> None:
     (tmp_path / "models").mkdir()
     shutil.copy(PANDA_URDF, tmp_path / "models" / "my_panda.urdf")
+    # The model's meshes go with it (the finger geometry is read from its collision meshes).
+    shutil.copytree(PANDA_URDF.parent / "meshes" / "collision",
+                    tmp_path / "models" / "meshes" / "collision")
     text = edited(('urdf = "pybullet_data:franka_panda/panda.urdf"',
                    'urdf = "models/my_panda.urdf"'))
     spec = load_text(tmp_path, text)
@@ -475,16 +478,28 @@ def test_skills_table_lists_only_what_differs(tmp_path: Path) -> None:
 
 _TOY_URDF = """<?xml version="1.0"?>
 <robot name="toy">
-  <link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
-  <link name="fl"/><link name="fr"/>
+  <link name="base"/><link name="l1"/>
+  <link name="l2"><inertial><mass value="0.5"/></inertial>
+    <collision><origin xyz="0 0 0.05"/><geometry><box size="0.04 0.1 0.02"/></geometry></collision>
+  </link>
+  <link name="tip"><inertial><mass value="0.01"/></inertial></link>
+  <link name="fl"><inertial><mass value="0.05"/></inertial>
+    <collision><origin xyz="0 0.005 0.025"/><geometry><box size="0.02 0.01 0.05"/></geometry>
+    </collision></link>
+  <link name="fr"><inertial><mass value="0.05"/></inertial>
+    <collision><origin xyz="0 -0.005 0.025"/><geometry><box size="0.02 0.01 0.05"/></geometry>
+    </collision></link>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
     <limit lower="{lo}" upper="{hi}" velocity="{vel}" effort="10"/></joint>
   <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/>
     <limit velocity="2" effort="5"/></joint>
-  <joint name="tool" type="fixed"><parent link="l2"/><child link="tip"/></joint>
+  <joint name="tool" type="fixed"><parent link="l2"/><child link="tip"/>
+    <origin xyz="0 0 0.1"/></joint>
   <joint name="f1" type="prismatic"><parent link="l2"/><child link="fl"/>
+    <origin xyz="0 0 0.06"/><axis xyz="0 1 0"/>
     <limit lower="0" upper="0.03" velocity="0.1" effort="20"/></joint>
   <joint name="f2" type="prismatic"><parent link="l2"/><child link="fr"/>
+    <origin xyz="0 0 0.06"/><axis xyz="0 -1 0"/>
     <limit lower="0" upper="0.03" velocity="0.1" effort="20"/></joint>
   <transmission name="t"><joint name="not_a_real_joint"/></transmission>
 </robot>

@@ -45,7 +45,18 @@ class ArmSpec:
 
 @dataclass(frozen=True)
 class GripperSpec:
-    """A parallel gripper on an arm; ``joints`` are the finger joints."""
+    """A parallel gripper on an arm; ``joints`` are the finger joints.
+
+    The gripper model (docs/embodiments.md, checked at load): two prismatic
+    finger joints, 0 when closed, the width between the pads the sum of the two
+    joint positions; the arm's tip frame is the grasp point between the pads,
+    y along the closing direction, z out of the gripper. The finger geometry
+    (m, tip frame; derived from the model's collision shapes unless the config
+    gives it, None when the spec was built without a model):
+    ``palm_depth`` from the grasp point back to the palm, ``finger_reach`` of
+    the fingertips beyond the grasp point, ``pad_length`` of the fingers in
+    front of the palm (along z), ``finger_width`` (along x).
+    """
 
     name: str
     arm: str  # ArmSpec.name
@@ -58,6 +69,10 @@ class GripperSpec:
     max_force: float  # N, per finger
     max_speed: float  # m/s, of the width
     finger_friction: float = 1.0
+    palm_depth: float | None = None  # m
+    finger_reach: float | None = None  # m
+    pad_length: float | None = None  # m
+    finger_width: float | None = None  # m
 
 
 @dataclass(frozen=True)
