@@ -68,7 +68,7 @@ FINGER1 = '<joint name="panda_finger_joint1" type="prismatic">'
     ('<axis xyz="0 1 0"/>\n    <limit effort="20"', '<axis xyz="0 -1 0"/>\n    <limit effort="20"',
      "grippers[0].joints[0]", "moves its finger toward the other one"),
     ('<origin rpy="0 0 0" xyz="0 0 0.0584"/>', '<origin rpy="0 0 0" xyz="0 0.01 0.0584"/>',
-     "grippers[0].joints", "mm apart", "0 when its finger is closed"),
+     "grippers[0].joints", "mm apart in m/panda.urdf; a finger joint must be 0"),
     ('<origin rpy="0 0 0" xyz="0 0.01 0.02"/>\n       <mass value="0.1"/>',
      '<origin rpy="0 0 0" xyz="0 0.01 0.02"/>\n       <mass value="0.0"/>',
      "grippers[0].finger_links[0]", "has no mass"),
