@@ -1,7 +1,21 @@
-"""reach: move the tip to a top-down grasp pose at a target (seed 000 §2.2).
+"""reach: move the tip to a grasp pose at a target (seed 000 §2.2).
 
-Grasp geometry (top-down). The tip frame (the arm's ``tip_frame``, the
-grasp point between the fingers: ``panda_grasptarget`` on the Panda,
+Grasp pose of an object target: planned from the object (``grasp`` = ``auto``,
+``top`` or ``side``; :mod:`skills.grasp_choice`): the candidates that fit the
+gripper for the believed shape, size and pose, ranked by reachability, the
+posture cost of seed 000 eq. 6 and grip stability. The tip goes to the chosen
+grasp point plus ``offset`` (world frame; so ``offset = 0 0 0.12`` is 12 cm
+above the grasp point, and a tall object grasped with offset 0 is grasped
+where the fingers fit, not at its centre), in the grasp's orientation turned
+by ``yaw`` about world z. The approach, descent and grasp states of one pick
+agree on one grasp (see :mod:`skills.grasp_choice`). No grasp fitting the
+gripper fails with ``no grasp fits: ...``; none reachable with
+``unreachable: ...``. For a 5 cm cube the planned top grasp is its centre, as
+task format v1 files assumed.
+
+Marker targets (top-down), and objects for an arm without a gripper. The tip
+frame (the arm's ``tip_frame``, the grasp point between the fingers:
+``panda_grasptarget`` on the Panda,
 ``wsg50_grasptarget`` on the iiwa with its WSG-50) gets the orientation::
 
     R = Rz(yaw_target + yaw) · Rx(π)
@@ -13,7 +27,7 @@ must give the tip frame this convention: z out of the gripper, the fingers
 closing along its y axis, which at a total yaw of 0 is world ±y.
 A parallel gripper is symmetric under a half turn, so the posture problem also
 accepts the yaw + π branch and keeps whichever is nearer the current posture.
-The tip position is the target's position plus ``offset`` (world frame).
+The tip position is the marker's position plus ``offset`` (world frame).
 
 Plan (on start): the final posture solves Pa (seed 000 eq. 6-10, see
 :mod:`skills.posture`); the joints follow the minimum-jerk direct movement of
@@ -45,9 +59,12 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
+from forethought.architecture.interfaces.errors import did_you_mean
 from forethought.skills.base import Done, Skill
 from forethought.skills.commanders import JointMotion, hold
-from forethought.skills.context import arm_kinematics, lookup_target
+from forethought.skills.context import arm_kinematics, gripper_of, lookup_target
+from forethought.skills.grasp_choice import GRASP_CHOICES, choose_grasp, rotate_z
+from forethought.skills.grasp_planner import Grasp
 from forethought.skills.kinematics import tip_error
 from forethought.skills.planning import MotionPlan, plan_to_pose
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
@@ -63,13 +80,17 @@ class Reach(Skill):
 
     spec = SkillSpec(
         name="reach",
-        doc="move the tip to a top-down grasp pose at a target (minimum-jerk, seed 000)",
+        doc="move the tip to a grasp pose planned from the target object (or top-down at a "
+            "marker), minimum-jerk (seed 000)",
         params=(
             ParamSpec("target", "target", doc="the object or marker to approach"),
             ParamSpec("offset", "vec3", "m", (0.0, 0.0, 0.0),
-                      "offset of the grasp point from the target's position, world frame"),
+                      "offset of the tip from the planned grasp point (object) or the marker's "
+                      "position, world frame"),
             ParamSpec("yaw", "float", "rad", 0.0, "gripper yaw about world z, added to the "
-                      "target's yaw"),
+                      "planned grasp's (object) or the marker's yaw"),
+            ParamSpec("grasp", "str", "", "auto", "which grasp of an object target: 'auto' "
+                      "(top if one is reachable, else side), 'top' or 'side'"),
             ParamSpec("duration", "float", "s", 2.0, "minimum-jerk movement time (seed 000 "
                       "eq. 4)", minimum=0.1),
             ParamSpec("guarded", "bool", "", False, "stop with outcome 'contact' when the "
@@ -94,6 +115,34 @@ class Reach(Skill):
         timeout=10.0,
     )
 
+    #: The planned grasp of an object target (None for a marker), set on start.
+    grasp: Grasp | None = None
+    error: str | None = None
+
+    def _pose(self, name: str, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The tip pose (position, rotation) this reach goes to; None after setting ``error``."""
+        ctx, p = self.ctx, self.params
+        target, yaw_t, belief = lookup_target(ctx.world, name)
+        if belief is None:
+            return target + p.offset, grasp_rotation(yaw_t + p.yaw)
+        choice: str = p.grasp
+        if choice not in GRASP_CHOICES:
+            self.error = (f"{ctx.path}: reach: grasp '{choice}': expected one of "
+                          f"{', '.join(GRASP_CHOICES)}{did_you_mean(choice, GRASP_CHOICES)}")
+            return None
+        try:
+            gripper = gripper_of(ctx)
+        except KeyError:
+            # An arm without a gripper reaches to the object's centre, top-down (as before).
+            return target + p.offset, grasp_rotation(yaw_t + p.yaw)
+        chosen = choose_grasp(self.kin, gripper, belief, ctx.world.table_height(),
+                              choice, q0, np.asarray(p.offset), p.yaw)
+        if chosen.grasp is None:
+            self.error = f"{ctx.path}: reach '{name}': {chosen.message}"
+            return None
+        self.grasp = chosen.grasp
+        return chosen.grasp.position + p.offset, rotate_z(p.yaw, chosen.grasp.rotation)
+
     def on_start(self, state: RobotState) -> None:
         ctx, arm = self.ctx, self.ctx.arm
         self.kin = arm_kinematics(ctx)
@@ -103,20 +152,25 @@ class Reach(Skill):
         self.guarded: bool = p.guarded
         self.contact_force: float = p.contact_force
         self.tolerance: float = p.tolerance
-        self.error: str | None = None
+        self.error = None
         self.motion: JointMotion | None = None
         self.plan: MotionPlan | None = None
         self.k = 0
         self.settle_start: float | None = None
         self.final_error = float("nan")
+        self.grasp = None
         name: str = p.target
         try:
-            target, yaw_t, _ = lookup_target(ctx.world, name)
+            pose = self._pose(name, self.q_last)
         except KeyError as e:
             self.error = f"{ctx.path}: reach: {e.args[0]}"
             return
-        self.position = target + p.offset
-        self.rotation = grasp_rotation(yaw_t + p.yaw)
+        except ValueError as e:
+            self.error = f"{ctx.path}: reach '{name}': {e}"
+            return
+        if pose is None:
+            return
+        self.position, self.rotation = pose
         self.plan = plan_to_pose(ctx, self.kin, self.q_last, self.position, self.rotation,
                                  p.duration, table_z=ctx.world.table_height())
         if self.plan.trajectory is None:
