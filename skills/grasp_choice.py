@@ -91,7 +91,9 @@ def rotate_z(yaw: float, r: np.ndarray) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ r
 
 
-def _why_none(belief: ObjectBelief, geometry: GripperGeometry, approach: ApproachChoice) -> str:
+def no_fit_reason(belief: ObjectBelief, geometry: GripperGeometry,
+                  approach: ApproachChoice) -> str:
+    """Why no grasp of ``approach`` fits ``belief`` (``no grasp fits: ...``, ``no top ...``)."""
     size = ", ".join(f"{v * 1000:.0f}" for v in belief.size)
     what = f"'{belief.name}' ({belief.shape} {size} mm)"
     narrowest = min(belief.size[:3]) if belief.shape == "box" else 2.0 * belief.size[0]
@@ -167,7 +169,7 @@ def choose_grasp(kin: ArmKinematics, gripper: GripperSpec, belief: ObjectBelief,
     geometry = gripper_geometry(gripper)
     grasps = candidates_for(belief, geometry, table_z, approach)
     if not grasps:
-        return GraspChoice("no_fit", None, _why_none(belief, geometry, approach))
+        return GraspChoice("no_fit", None, no_fit_reason(belief, geometry, approach))
     q0 = np.asarray(q0, dtype=float)
     tip, r_tip = kin.fk(q0)
     kept = grasp_at_hand(grasps, tip, r_tip, yaw)

@@ -24,7 +24,8 @@ G = 9.81
 CONTRACT = {
     "reach": (("success", "failure", "contact"), {"arms>=1"}, {
         "target": ("target", "", REQUIRED, None), "offset": ("vec3", "m", (0.0, 0.0, 0.0), None),
-        "yaw": ("float", "rad", 0.0, None), "duration": ("float", "s", 2.0, 0.1),
+        "yaw": ("float", "rad", 0.0, None), "grasp": ("str", "", "auto", None),
+        "duration": ("float", "s", 2.0, 0.1),
         "guarded": ("bool", "", False, None), "contact_force": ("float", "N", 8.0, None),
         "tolerance": ("float", "m", 0.01, None), "hand": ("hand", "", "primary", None)}, {
         "tip_error": ("tip", "m"), "planned_duration": ("duration", "s"),
@@ -32,7 +33,7 @@ CONTRACT = {
     "haptic_grasp": (("success", "failure"), {"arms>=1", "gripper:parallel", "tactile"}, {
         "object": ("object", "", REQUIRED, None), "force": ("float", "N", 20.0, 0.0),
         "speed": ("float", "m/s", 0.05, None), "contact_force": ("float", "N", 1.0, None),
-        "hand": ("hand", "", "primary", None)}, {
+        "grasp": ("str", "", "auto", None), "hand": ("hand", "", "primary", None)}, {
         "grasp_width": ("width", "m"), "grip_force": ("tactile", "N")}),
     "lift": (("success", "failure"), {"arms>=1"}, {
         "object": ("object", "", REQUIRED, None), "height": ("float", "m", 0.15, None),
@@ -162,13 +163,14 @@ def test_reach_lengthens_a_too_fast_movement_and_says_so(emb, kin, world):
 def test_reach_adds_a_bounce_to_clear_the_table(emb, kin, world):
     k = kin["arm"]
     robot = MockRobot(emb)
-    # Start low at one side of the table ...
-    assert run_skill(make(emb, kin, world, "reach", target="cube", offset=(0.15, -0.3, 0.005)),
+    # Start low at one side of the table ... (points given from the goal marker: a marker
+    # target is reached top-down at its own yaw, whatever grasp an object would get)
+    assert run_skill(make(emb, kin, world, "reach", target="goal", offset=(0.15, -0.55, 0.03)),
                      robot).outcome == "success"
     q0 = robot.read_state().arms["arm"].q
     start = len(robot.commands)
     # ... and reach low at the other: the direct joint path would sweep through the table.
-    res = run_skill(make(emb, kin, world, "reach", target="cube", offset=(-0.2, 0.35, 0.005),
+    res = run_skill(make(emb, kin, world, "reach", target="goal", offset=(-0.2, 0.1, 0.03),
                          yaw=1.0),
                     robot)
     assert res.outcome == "success", res.message
@@ -196,6 +198,10 @@ def test_reach_guarded_stops_on_contact(emb, kin, world):
 
 def test_reach_failures_say_why(emb, kin, world):
     res = run_skill(make(emb, kin, world, "reach", target="cube", offset=(1.5, 0, 0)),
+                    MockRobot(emb))
+    assert res.outcome == "failure" and "unreachable: no posture reaches any of the 6 grasps " \
+        "that fit 'cube'" in res.message
+    res = run_skill(make(emb, kin, world, "reach", target="goal", offset=(1.5, 0, 0)),
                     MockRobot(emb))
     assert res.outcome == "failure" and "no final posture" in res.message
     res = run_skill(make(emb, kin, world, "reach", target="cub"), MockRobot(emb))
