@@ -36,6 +36,7 @@ from typing import Literal
 import numpy as np
 
 from forethought.architecture.interfaces import GripperSpec, ObjectBelief
+from forethought.architecture.interfaces.geometry import quat_to_matrix
 from forethought.skills.grasp_planner import (
     ApproachChoice,
     Grasp,
@@ -96,9 +97,16 @@ def no_fit_reason(belief: ObjectBelief, geometry: GripperGeometry,
     """Why no grasp of ``approach`` fits ``belief`` (``no grasp fits: ...``, ``no top ...``)."""
     size = ", ".join(f"{v * 1000:.0f}" for v in belief.size)
     what = f"'{belief.name}' ({belief.shape} {size} mm)"
-    narrowest = min(belief.size[:3]) if belief.shape == "box" else 2.0 * belief.size[0]
+    # The fingers close horizontally: the widths across the object's two most horizontal axes.
+    if belief.shape == "box":
+        r = quat_to_matrix(belief.pose.orientation)
+        up = int(np.argmax(np.abs(r[2, :])))
+        narrowest = min(float(belief.size[i]) for i in range(3) if i != up)
+    else:
+        narrowest = 2.0 * float(belief.size[0])
     if narrowest > geometry.max_width - 0.004:
-        return (f"no grasp fits: {what} is {narrowest * 1000:.0f} mm across at its narrowest, "
+        return (f"no grasp fits: {what} is {narrowest * 1000:.0f} mm across at its narrowest "
+                f"horizontal width, "
                 f"wider than the gripper opens ({geometry.max_width * 1000:.0f} mm)")
     if narrowest <= geometry.min_width:
         return (f"no grasp fits: {what} is {narrowest * 1000:.0f} mm across, not more than the "

@@ -290,6 +290,11 @@ def _side_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int
     # is vertical in a side grasp) would touch the table.
     z = max(centre[2], table_z + geometry.finger_width / 2.0 + margin)
     table = z - geometry.finger_width / 2.0 - table_z
+    # The pads (finger_width tall in a side grasp) must overlap the object's height.
+    vertical = sum(abs(a[2]) * e for a, e in axes)
+    half = geometry.finger_width / 2.0
+    if min(z + half, centre[2] + vertical) - max(z - half, centre[2] - vertical) < min_overlap:
+        return []
     out = []
     if _round_about(shape, up_index) or shape == "sphere":
         radius = axes[others[0]][1]
