@@ -117,6 +117,23 @@ def _frame(z: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.column_stack((np.cross(y, z), y, z))
 
 
+def _top_frame(closing: np.ndarray) -> np.ndarray:
+    """Top-grasp rotation ``Rz(ψ) · Rx(π)`` (3, 3) whose y axis is ``±closing`` (horizontal).
+
+    Of the two yaws that close along the axis (a half turn apart), the one in
+    (−π/2, π/2] is taken, so that a grasp closing across an object's y axis
+    at yaw ψ is exactly ``grasp_rotation(ψ)`` of :mod:`skills.posture`, the
+    orientation a top-down reach had before grasps were planned.
+    """
+    psi = math.atan2(float(closing[0]), -float(closing[1]))
+    if psi > math.pi / 2.0 + 1e-12:
+        psi -= math.pi
+    elif psi <= -math.pi / 2.0 + 1e-12:
+        psi += math.pi
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([1.0, -1.0, -1.0])
+
+
 def _object_axes(shape: str, size: Sequence[float], quat: Sequence[float],
                  ) -> list[tuple[np.ndarray, float]]:
     """(unit axis, half extent) of the object's three principal axes, world frame.
@@ -259,7 +276,6 @@ def _top_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int,
     s, palm, overlap = depth
     position = centre + np.array([0.0, 0.0, s])
     table = position[2] - geometry.finger_reach - table_z
-    down = np.array([0.0, 0.0, -1.0])
     out = []
     if upright and _round_about(shape, up_index):
         width = 2.0 * axes[others[0]][1]
@@ -267,7 +283,7 @@ def _top_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int,
             for k in range(steps):
                 yaw = math.pi * k / steps
                 closing = np.array([math.sin(yaw), -math.cos(yaw), 0.0])
-                out.append(_make("top", position, _frame(down, closing), width, centre, palm,
+                out.append(_make("top", position, _top_frame(closing), width, centre, palm,
                                  table, overlap, geometry))
         return out
     for i in others if upright else range(3):
@@ -277,7 +293,7 @@ def _top_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int,
             continue
         width = 2.0 * extent
         if _fits(width, geometry):
-            out.append(_make("top", position, _frame(down, across), width, centre, palm, table,
+            out.append(_make("top", position, _top_frame(across), width, centre, palm, table,
                              overlap, geometry))
     return out
 

@@ -143,3 +143,19 @@ def test_a_bad_choice_is_named() -> None:
     with pytest.raises(ValueError, match="grasp: expected one of auto, top, side, got 'topp'"):
         choose_grasp(kin, emb.gripper_of("arm"), POST, 0.0, "topp", home(kin),  # type: ignore[arg-type]
                      np.zeros(3))
+
+
+def test_a_top_grasp_across_a_box_is_the_top_down_pose_reach_used_before() -> None:
+    """Closing across a box's y axis at yaw ψ is exactly grasp_rotation(ψ), for any ψ."""
+    from forethought.skills.posture import grasp_rotation
+
+    geo = gripper_geometry(load_embodiment("panda").gripper_of("arm"))
+    for yaw in (-3.0, -1.2, 0.0, 0.3, 1.5, 2.9):
+        cube = belief("box", (0.05, 0.05, 0.05), (0.1, 0.0, 0.025), yaw=yaw)
+        tops = [g for g in candidates_for(cube, geo, 0.0, "top")]
+        old = grasp_rotation(yaw)
+        assert any(np.allclose(g.rotation, old, atol=1e-12) for g in tops) or any(
+            np.allclose(g.rotation, grasp_rotation(yaw + math.pi), atol=1e-12) for g in tops)
+        for g in tops:  # every top frame is right-handed, z down
+            assert np.linalg.det(g.rotation) == pytest.approx(1.0)
+            assert g.approach_axis == pytest.approx([0.0, 0.0, -1.0])
