@@ -358,16 +358,25 @@ def grasp_cost(g: Grasp, geometry: GripperGeometry, size_scale: float) -> float:
     """The geometric part of a grasp's score (dimensionless; lower is better).
 
     Sums the torque arm relative to the object's size (``com_offset /
-    size_scale``), the share of the opening range the object takes (narrower
-    margins slip sooner on a noisy pose), a penalty for palm clearance below
-    twice the margin, and a small preference for top grasps, which keep the
-    hand clear of neighbouring objects on the table.
+    size_scale``; grip stability: a grasp far from the centre of mass twists
+    in the fingers), half the share of the opening range the object takes
+    (narrower margins slip sooner on a noisy pose), half the share of the pad
+    length not in contact (grip stability), a clearance penalty growing from
+    0 to 0.5 as the smaller of the palm and table clearances falls from
+    :data:`GOOD_CLEARANCE` to 0, and a small preference for top grasps, which
+    keep the hand clear of neighbouring objects on the table.
     """
     torque = g.com_offset / max(size_scale, 1e-6)
     opening = g.width / geometry.max_width
     pad = 1.0 - min(1.0, g.overlap / geometry.pad_length)
+    gap = min(g.palm_clearance, g.table_clearance)
+    clearance = max(0.0, GOOD_CLEARANCE - gap) / GOOD_CLEARANCE
     side = 0.1 if g.approach == "side" else 0.0
-    return float(torque + 0.5 * opening + 0.5 * pad + side)
+    return float(torque + 0.5 * opening + 0.5 * pad + 0.5 * min(clearance, 1.0) + side)
+
+
+#: Palm and table clearance (m) from which a grasp's score no longer improves.
+GOOD_CLEARANCE = 0.02
 
 
 def rank_grasps(
