@@ -40,6 +40,12 @@ def embodiment_summary(spec: EmbodimentSpec) -> str:
         lines.append(f"  gripper {g.name} on {g.arm}: {g.type}, {len(g.joints)} joints, "
                      f"width {fmt_number(g.min_width)}-{fmt_number(g.max_width)} m, "
                      f"max {fmt_number(g.max_force)} N{tactile}")
+        if g.palm_depth is not None and g.finger_reach is not None \
+                and g.pad_length is not None and g.finger_width is not None:
+            lines.append(f"    fingers (tip frame): palm {g.palm_depth * 1000:.1f} mm behind the "
+                         f"grasp point, tips {g.finger_reach * 1000:.1f} mm beyond it, pads "
+                         f"{g.pad_length * 1000:.1f} mm long, {g.finger_width * 1000:.1f} mm "
+                         "wide")
     lines.append("  roles: " + ", ".join(f"{r} -> {a}" for r, a in spec.roles.items()))
     lines.append("  skills: the registered skills by name" + "".join(
         f", {k} -> {v}" for k, v in spec.skills.items() if k != v))

@@ -148,6 +148,8 @@ def test_summary_names_arms_grippers_roles_and_capabilities() -> None:
     assert text.startswith("panda: One Franka Emika Panda")
     assert "arm arm: 7 joints of model panda" in text
     assert "gripper hand on arm: parallel" in text
+    assert "fingers (tip frame): palm 39.0 mm behind the grasp point, tips 7.2 mm beyond it, " \
+        "pads 46.3 mm long, 21.0 mm wide" in text
     assert "roles: primary -> arm" in text
     assert "capabilities: arms:1, arms>=1, gripper:parallel, tactile, wrist_wrench" in text
 
