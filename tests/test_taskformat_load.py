@@ -106,6 +106,7 @@ def test_pick_and_place_machine(pick: Task):
 def test_params_are_typed_and_defaults_filled(pick: Task):
     approach = pick.state("pick").children[0]
     assert approach.params == {"target": "cube", "offset": (0.0, 0.0, 0.12), "yaw": 0.0,
+                               "grasp": "auto",
                                "duration": 2.0, "guarded": False, "contact_force": 8.0,
                                "tolerance": 0.01, "hand": "primary"}
     descend = pick.state("pick").children[1]
