@@ -117,6 +117,23 @@ def _frame(z: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.column_stack((np.cross(y, z), y, z))
 
 
+def _top_frame(closing: np.ndarray) -> np.ndarray:
+    """Top-grasp rotation ``Rz(ψ) · Rx(π)`` (3, 3) whose y axis is ``±closing`` (horizontal).
+
+    Of the two yaws that close along the axis (a half turn apart), the one in
+    (−π/2, π/2] is taken, so that a grasp closing across an object's y axis
+    at yaw ψ is exactly ``grasp_rotation(ψ)`` of :mod:`skills.posture`, the
+    orientation a top-down reach had before grasps were planned.
+    """
+    psi = math.atan2(float(closing[0]), -float(closing[1]))
+    if psi > math.pi / 2.0 + 1e-12:
+        psi -= math.pi
+    elif psi <= -math.pi / 2.0 + 1e-12:
+        psi += math.pi
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([1.0, -1.0, -1.0])
+
+
 def _object_axes(shape: str, size: Sequence[float], quat: Sequence[float],
                  ) -> list[tuple[np.ndarray, float]]:
     """(unit axis, half extent) of the object's three principal axes, world frame.
@@ -259,7 +276,6 @@ def _top_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int,
     s, palm, overlap = depth
     position = centre + np.array([0.0, 0.0, s])
     table = position[2] - geometry.finger_reach - table_z
-    down = np.array([0.0, 0.0, -1.0])
     out = []
     if upright and _round_about(shape, up_index):
         width = 2.0 * axes[others[0]][1]
@@ -267,7 +283,7 @@ def _top_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int,
             for k in range(steps):
                 yaw = math.pi * k / steps
                 closing = np.array([math.sin(yaw), -math.cos(yaw), 0.0])
-                out.append(_make("top", position, _frame(down, closing), width, centre, palm,
+                out.append(_make("top", position, _top_frame(closing), width, centre, palm,
                                  table, overlap, geometry))
         return out
     for i in others if upright else range(3):
@@ -277,7 +293,7 @@ def _top_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int,
             continue
         width = 2.0 * extent
         if _fits(width, geometry):
-            out.append(_make("top", position, _frame(down, across), width, centre, palm, table,
+            out.append(_make("top", position, _top_frame(across), width, centre, palm, table,
                              overlap, geometry))
     return out
 
@@ -290,6 +306,11 @@ def _side_grasps(shape: str, axes: list[tuple[np.ndarray, float]], up_index: int
     # is vertical in a side grasp) would touch the table.
     z = max(centre[2], table_z + geometry.finger_width / 2.0 + margin)
     table = z - geometry.finger_width / 2.0 - table_z
+    # The pads (finger_width tall in a side grasp) must overlap the object's height.
+    vertical = sum(abs(a[2]) * e for a, e in axes)
+    half = geometry.finger_width / 2.0
+    if min(z + half, centre[2] + vertical) - max(z - half, centre[2] - vertical) < min_overlap:
+        return []
     out = []
     if _round_about(shape, up_index) or shape == "sphere":
         radius = axes[others[0]][1]
@@ -337,16 +358,25 @@ def grasp_cost(g: Grasp, geometry: GripperGeometry, size_scale: float) -> float:
     """The geometric part of a grasp's score (dimensionless; lower is better).
 
     Sums the torque arm relative to the object's size (``com_offset /
-    size_scale``), the share of the opening range the object takes (narrower
-    margins slip sooner on a noisy pose), a penalty for palm clearance below
-    twice the margin, and a small preference for top grasps, which keep the
-    hand clear of neighbouring objects on the table.
+    size_scale``; grip stability: a grasp far from the centre of mass twists
+    in the fingers), half the share of the opening range the object takes
+    (narrower margins slip sooner on a noisy pose), half the share of the pad
+    length not in contact (grip stability), a clearance penalty growing from
+    0 to 0.5 as the smaller of the palm and table clearances falls from
+    :data:`GOOD_CLEARANCE` to 0, and a small preference for top grasps, which
+    keep the hand clear of neighbouring objects on the table.
     """
     torque = g.com_offset / max(size_scale, 1e-6)
     opening = g.width / geometry.max_width
     pad = 1.0 - min(1.0, g.overlap / geometry.pad_length)
+    gap = min(g.palm_clearance, g.table_clearance)
+    clearance = max(0.0, GOOD_CLEARANCE - gap) / GOOD_CLEARANCE
     side = 0.1 if g.approach == "side" else 0.0
-    return float(torque + 0.5 * opening + 0.5 * pad + side)
+    return float(torque + 0.5 * opening + 0.5 * pad + 0.5 * min(clearance, 1.0) + side)
+
+
+#: Palm and table clearance (m) from which a grasp's score no longer improves.
+GOOD_CLEARANCE = 0.02
 
 
 def rank_grasps(
