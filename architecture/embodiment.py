@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from forethought.architecture.collision_config import read_collision
 from forethought.architecture.configcheck import (
     ConfigChecker,
     fmt_number,
@@ -100,7 +101,7 @@ def check_format(check: ConfigChecker, data: Mapping[str, Any]) -> bool:
 
 
 _TOP_KEYS = ("format", "name", "description", "models", "arms", "grippers", "sensors",
-             "roles", "skills", "substitutions", "controller", "workcell")
+             "roles", "skills", "substitutions", "controller", "workcell", "collision")
 _MODEL_KEYS = ("name", "urdf", "base_position", "base_rpy", "fixed_base")
 _ARM_KEYS = ("name", "model", "joints", "tip_frame", "wrist_joint", "home", "lower", "upper",
              "velocity_limits", "effort_limits")
@@ -150,6 +151,9 @@ class _EmbodimentReader:
         noise = self.sensors(data)
         controller = self.controller(data)
         workcell = self.workcell(data)
+        collision = read_collision(c, data, self.model_links())
+        if collision is None:
+            return None
         if c.diagnostics or name is None or description is None or models is None \
                 or arms is None or grippers is None or roles is None or skills is None \
                 or substitutions is None or noise is None or controller is None \
@@ -161,7 +165,13 @@ class _EmbodimentReader:
             grippers=grippers, roles=roles, skills=skills,
             capabilities=derive_capabilities(arm_specs, grippers),
             controller=controller, workcell=workcell, substitutions=substitutions,
-            noise=noise, description=description)
+            noise=noise, description=description, collision=collision)
+
+    def model_links(self) -> frozenset[str] | None:
+        """Links of every parsed model file (None if one failed to parse)."""
+        if any(u is None for u in self.urdfs.values()):
+            return None
+        return frozenset().union(*(u.links for u in self.urdfs.values() if u is not None))
 
     # ------------------------------------------------------------------ models
     def models(self, data: Mapping[str, Any]) -> tuple[ModelSpec, ...] | None:

@@ -114,9 +114,9 @@ class ArmKinematics:
         self.n = len(self.arm.joints)
         # Points that must stay above the table: the tip and the gripper's finger links.
         names = [self.arm.tip_frame]
-        for g in embodiment.grippers:
-            if g.arm == arm:
-                names += [f for f in g.finger_links if model.existFrame(f)]
+        self.grippers = tuple(g for g in embodiment.grippers if g.arm == arm)
+        for g in self.grippers:
+            names += [f for f in g.finger_links if model.existFrame(f)]
         self.clearance_frames: tuple[str, ...] = tuple(dict.fromkeys(names))
         self.key: Hashable = _arm_key(embodiment, arm)
 

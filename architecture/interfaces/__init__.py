@@ -40,6 +40,7 @@ from forethought.architecture.interfaces.robot import (
 )
 from forethought.architecture.interfaces.robot_spec import (
     ArmSpec,
+    CollisionSpec,
     ControllerSpec,
     EmbodimentSpec,
     GripperSpec,
@@ -78,6 +79,7 @@ __all__ = [
     "ArmCommand",
     "ArmSpec",
     "ArmState",
+    "CollisionSpec",
     "Condition",
     "ConditionKind",
     "ControllerSpec",

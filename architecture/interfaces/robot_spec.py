@@ -92,6 +92,33 @@ class WorkcellSpec:
 
 
 @dataclass(frozen=True)
+class CollisionSpec:
+    """How the skills approximate the robot's links by spheres (seed 000 §2.3; docs/embodiments.md).
+
+    By default every link that moves with an arm gets spheres generated from
+    its collision shapes in the model file (``skills.collision``). The
+    ``[collision]`` section of an embodiment overrides that:
+
+    ``margin``
+        m, clearance the planned postures and paths keep from obstacles.
+    ``spheres``
+        link name -> spheres ``(x, y, z, radius)`` in m, in the link's frame;
+        they replace the generated spheres of that link.
+    ``ignore_links``
+        links that get no spheres at all.
+    """
+
+    margin: float = 0.01
+    spheres: Mapping[str, tuple[tuple[float, float, float, float], ...]] = field(
+        default_factory=dict)
+    ignore_links: tuple[str, ...] = ()
+
+    def key(self) -> tuple[object, ...]:
+        """A hashable summary (for caches)."""
+        return (self.margin, tuple(sorted(self.spheres.items())), self.ignore_links)
+
+
+@dataclass(frozen=True)
 class EmbodimentSpec:
     """Everything Forethought knows about one robot, loaded from its TOML file."""
 
@@ -107,6 +134,7 @@ class EmbodimentSpec:
     workcell: WorkcellSpec = field(default_factory=WorkcellSpec)
     substitutions: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     noise: SensorNoise = field(default_factory=lambda: SensorNoise())  # what the robot assumes
+    collision: CollisionSpec = field(default_factory=CollisionSpec)
     description: str = ""
 
     def implementation(self, skill: str) -> str:
