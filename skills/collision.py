@@ -394,24 +394,29 @@ class Hit:
 
 
 def closest_hit(spheres: ArmSpheres, q: np.ndarray, obstacles: Sequence[Obstacle],
-                table_z: float | None = None) -> Hit | None:
+                table_z: float | None = None, mask: np.ndarray | None = None) -> Hit | None:
     """The sphere-obstacle pair with the smallest clearance at posture ``q`` (None: none).
 
     With ``table_z`` the arm links other than the gripper's are also checked
     against the table top (the gripper's reach to the table is the planner's
-    table bound).
+    table bound). ``mask`` (m,) bool limits the check to some spheres.
     """
-    cs = spheres.centers(q)
+    use = np.ones(len(spheres), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    if not use.any():
+        return None
+    cs = spheres.centers(q)[use]
+    radii = spheres.radii[use]
+    links = np.asarray(spheres.links)[use]
     best: Hit | None = None
     for ob in obstacles:
-        d = signed_distance(cs, spheres.radii, ob)
+        d = signed_distance(cs, radii, ob)
         i = int(np.argmin(d))
         if best is None or d[i] < best.clearance:
-            best = Hit(spheres.links[i], ob.name, float(d[i]))
-    if table_z is not None and (~spheres.gripper).any():
-        arm_only = ~spheres.gripper
-        d = cs[arm_only, 2] - spheres.radii[arm_only] - table_z
+            best = Hit(str(links[i]), ob.name, float(d[i]))
+    arm_only = ~spheres.gripper[use]
+    if table_z is not None and arm_only.any():
+        d = cs[arm_only, 2] - radii[arm_only] - table_z
         i = int(np.argmin(d))
         if best is None or d[i] < best.clearance:
-            best = Hit(np.asarray(spheres.links)[arm_only][i], "the table", float(d[i]))
+            best = Hit(str(links[arm_only][i]), "the table", float(d[i]))
     return best

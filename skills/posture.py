@@ -7,8 +7,11 @@ Problem Pa (seed 000, eq. 6-10), the final posture of a reach::
             tip orientation(θf) = target orientation                 (8)
             lower ≤ θf ≤ upper                                       (10)
 
-The seed's obstacle constraints (9) are not modelled here; the table is
-handled by the bounce problem. Orientation (8) is three equalities on the tip
+This module solves Pa without the obstacle constraints (9) and Pb against the
+table only; :mod:`skills.avoidance` adds eq. 9 and the obstacle part of eq. 13
+(arm spheres against objects and the other arm) when the scene has obstacles.
+
+Orientation (8) is three equalities on the tip
 axes ``x``, ``y``, ``z`` against the target axes ``xd``, ``yd``, ``zd``:
 ``z·xd = 0``, ``z·yd = 0``, ``x·yd = 0``, plus the branch inequalities
 ``z·zd ≥ 0`` and (unless the gripper is symmetric) ``x·xd ≥ 0``. A parallel
@@ -89,6 +92,27 @@ def _joint_motion(jmodel: object, qj: ca.SX) -> tuple[ca.SX, ca.SX]:
                      f"prismatic one-dof joint)")
 
 
+def symbolic_joints(kin: ArmKinematics, q: ca.SX) -> tuple[list[ca.SX], list[ca.SX]]:
+    """World rotations (3, 3) and positions (3,) of every joint of the reduced model at ``q``.
+
+    Indexed as pinocchio's joints (0 is the universe); ``q`` (n,) is in
+    ``ArmSpec.joints`` order (rad).
+    """
+    model = kin.model
+    qp = [q[int(np.flatnonzero(kin.perm == k)[0])] for k in range(kin.n)]
+    rot: list[ca.SX] = [ca.SX.eye(3)]
+    pos: list[ca.SX] = [ca.SX.zeros(3)]
+    for j in range(1, model.njoints):
+        parent = model.parents[j]
+        place: pin.SE3 = model.jointPlacements[j]
+        r_par = rot[parent] @ ca.SX(place.rotation)
+        p_par = pos[parent] + rot[parent] @ ca.SX(place.translation)
+        jr, jp = _joint_motion(model.joints[j], qp[model.joints[j].idx_q])
+        rot.append(r_par @ jr)
+        pos.append(p_par + r_par @ jp)
+    return rot, pos
+
+
 def symbolic_frames(
     kin: ArmKinematics, q: ca.SX, frames: Sequence[str]
 ) -> list[tuple[ca.SX, ca.SX]]:
@@ -104,17 +128,7 @@ def symbolic_frames(
         Frame names of the model.
     """
     model = kin.model
-    qp = [q[int(np.flatnonzero(kin.perm == k)[0])] for k in range(kin.n)]
-    rot: list[ca.SX] = [ca.SX.eye(3)]
-    pos: list[ca.SX] = [ca.SX.zeros(3)]
-    for j in range(1, model.njoints):
-        parent = model.parents[j]
-        place: pin.SE3 = model.jointPlacements[j]
-        r_par = rot[parent] @ ca.SX(place.rotation)
-        p_par = pos[parent] + rot[parent] @ ca.SX(place.translation)
-        jr, jp = _joint_motion(model.joints[j], qp[model.joints[j].idx_q])
-        rot.append(r_par @ jr)
-        pos.append(p_par + r_par @ jp)
+    rot, pos = symbolic_joints(kin, q)
     out = []
     for f in frames:
         frame = model.frames[kin.frame_id(f)]

@@ -1,0 +1,297 @@
+"""Pa and Pb with obstacles: the arm's spheres keep clear of objects, the table and the other arm.
+
+Seed 000 (000_6e7853b1a6163d39.txt, §2.3) adds to the final-posture problem
+Pa the obstacle constraints (9), "nonlinear functions of the obstacles pose
+and arm-hand", at the final posture, and to the bounce problem Pb the same
+constraints along the movement (13) at the samples t_i; each arm and hand is
+a set of spheres and each obstacle an ellipsoid. Here, with the spheres of
+:class:`~skills.collision.ArmSpheres` (centre ``c_i(θ)``, radius ``r_i``) and
+the clearance ``m`` of the embodiment's ``[collision]`` section:
+
+* object (box or cylinder, centre ``o``, rotation ``R``, half sizes ``h``):
+  with ``l = Rᵀ (c_i − o) / (h + r_i + m)`` (element-wise), the bounding
+  superellipsoid of exponent 4::
+
+      box:       (l_x⁴ + l_y⁴ + l_z⁴)^¼ ≥ 1
+      cylinder:  ((l_x² + l_y²)² + l_z⁴)^¼ ≥ 1                        (9, 13)
+
+* sphere obstacle (a spherical object, or a sphere of the other arm at its
+  current posture, centre ``o``, radius ``ρ``): ``|c_i − o|² ≥ (r_i + ρ + m)²``;
+* table (top at ``z_t``): ``c_i,z − r_i ≥ z_t + m`` for the arm's spheres
+  other than the gripper's (the tip and fingers keep their own table bounds,
+  as in :mod:`skills.posture`).
+
+The programs are built once per arm and obstacle count (the obstacles are
+casadi parameters) and cached (:func:`avoiding_solver_for`); a call passes
+the current poses and warm-starts from the caller's guess. The smooth bounds
+only steer the solver: whether a posture or path is clear is decided by the
+exact distances of :func:`skills.collision.closest_hit`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Hashable, Sequence
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+
+from forethought.skills.collision import ArmSpheres, Hit, Obstacle, closest_hit, signed_distance
+from forethought.skills.kinematics import ArmKinematics
+from forethought.skills.motion import bounce_shape, minimum_jerk_shape
+from forethought.skills.posture import (
+    _IPOPT_OPTIONS,
+    BOUNCE_SAMPLES,
+    PostureResult,
+    solver_for,
+    symbolic_frames,
+    symbolic_joints,
+)
+
+#: At most this many boxes/cylinders, and sphere obstacles, enter a program (the nearest).
+MAX_SHAPES = 4
+MAX_POINTS = 12
+#: Pb checks the obstacles at every OBSTACLE_STRIDE-th of its BOUNCE_SAMPLES samples.
+OBSTACLE_STRIDE = 2
+_SHAPE_PARAMS = 16  # centre 3, rotation 9 (column-major), half sizes 3, box flag 1
+_POINT_PARAMS = 4  # centre 3, radius 1
+
+
+def split_obstacles(obstacles: Sequence[Obstacle], near: np.ndarray
+                    ) -> tuple[list[Obstacle], list[Obstacle]]:
+    """Boxes/cylinders and sphere obstacles nearest to the points ``near`` (k, 3) m, capped."""
+    pts = np.asarray(near, dtype=float).reshape(-1, 3)
+
+    def dist(ob: Obstacle) -> float:
+        return float(np.min(np.linalg.norm(pts - ob.center, axis=1)) - np.max(ob.half))
+
+    shapes = sorted((o for o in obstacles if o.kind != "sphere"), key=dist)[:MAX_SHAPES]
+    points = sorted((o for o in obstacles if o.kind == "sphere"), key=dist)[:MAX_POINTS]
+    return shapes, points
+
+
+def _pack(shapes: Sequence[Obstacle], points: Sequence[Obstacle]) -> np.ndarray:
+    rows = [np.concatenate([o.center, o.rotation.reshape(-1, order="F"), o.half,
+                            [1.0 if o.kind == "box" else 0.0]]) for o in shapes]
+    rows += [np.concatenate([o.center, [o.half[0]]]) for o in points]
+    return np.concatenate(rows) if rows else np.zeros(0)
+
+
+def _obstacle_g(centers: list[ca.SX], radii: np.ndarray, par: ca.SX, margin: ca.SX,
+                n_shapes: int, n_points: int) -> list[ca.SX]:
+    """Constraint expressions (lower bound 1 for shapes, 0 for points), see module docstring."""
+    g: list[ca.SX] = []
+    for k in range(n_shapes):
+        o = par[k * _SHAPE_PARAMS: (k + 1) * _SHAPE_PARAMS]
+        c0, rot, half, is_box = o[0:3], ca.reshape(o[3:12], 3, 3), o[12:15], o[15]
+        for c, r in zip(centers, radii, strict=True):
+            lv = (rot.T @ (c - c0)) / (half + float(r) + margin)
+            box = lv[0] ** 4 + lv[1] ** 4
+            cyl = (lv[0] ** 2 + lv[1] ** 2) ** 2
+            # The fourth root: a distance-like value (1 on the bound), well scaled far away.
+            g.append(ca.sqrt(ca.sqrt(is_box * box + (1 - is_box) * cyl + lv[2] ** 4)))
+    base = n_shapes * _SHAPE_PARAMS
+    for k in range(n_points):
+        o = par[base + k * _POINT_PARAMS: base + (k + 1) * _POINT_PARAMS]
+        for c, r in zip(centers, radii, strict=True):
+            g.append(ca.sumsqr(c - o[0:3]) - (float(r) + o[3] + margin) ** 2)
+    return g
+
+
+def _sphere_centers(kin: ArmKinematics, spheres: ArmSpheres, q: ca.SX) -> list[ca.SX]:
+    rot, pos = symbolic_joints(kin, q)
+    return [pos[int(j)] + rot[int(j)] @ ca.SX(c)
+            for j, c in zip(spheres.joint_ids, spheres.local, strict=True)]
+
+
+class AvoidingSolver:
+    """Pa (eq. 6-10 with 9) and Pb (eq. 11-15 with 13) for one arm and obstacle count."""
+
+    def __init__(self, kin: ArmKinematics, spheres: ArmSpheres, n_shapes: int,
+                 n_points: int) -> None:
+        t0 = time.perf_counter()
+        self.kin, self.spheres = kin, spheres
+        self.n_shapes, self.n_points = n_shapes, n_points
+        n = kin.n
+        self.arm_idx = np.flatnonzero(~spheres.gripper)
+        n_obs = n_shapes * _SHAPE_PARAMS + n_points * _POINT_PARAMS
+        x = ca.SX.sym("theta", n)
+        # ---- Pa: theta0 (n), target (3), rotation (9), margin (1), obstacles
+        par = ca.SX.sym("par", n + 13 + n_obs)
+        th0, pt, rd = par[:n], par[n:n + 3], ca.reshape(par[n + 3:n + 12], 3, 3)
+        margin, obs = par[n + 12], par[n + 13:]
+        (p_tip, r_tip), = symbolic_frames(kin, x, [kin.arm.tip_frame])
+        xd, yd, zd = rd[:, 0], rd[:, 1], rd[:, 2]
+        xa, za = r_tip[:, 0], r_tip[:, 2]
+        cs = _sphere_centers(kin, spheres, x)
+        g = [p_tip - pt, ca.dot(za, xd), ca.dot(za, yd), ca.dot(xa, yd), ca.dot(za, zd),
+             ca.dot(xa, xd)]
+        g += [cs[i][2] - float(spheres.radii[i]) - margin for i in self.arm_idx]
+        # Eq. 9 for the arm's spheres; the gripper's are fixed by the tip pose (eq. 7-8).
+        g += _obstacle_g([cs[i] for i in self.arm_idx], spheres.radii[self.arm_idx], obs,
+                         margin, n_shapes, n_points)
+        self._pa = ca.nlpsol("avoid_pa", "ipopt", {"x": x, "p": par, "f": ca.sumsqr(x - th0),
+                                                    "g": ca.vertcat(*g)}, _IPOPT_OPTIONS)
+        self._n_pa_obs = len(g) - 8
+        # ---- Pb: theta0, thetaf, margin, obstacles
+        parb = ca.SX.sym("parb", 2 * n + 1 + n_obs)
+        b0, bf, mb, obsb = parb[:n], parb[n:2 * n], parb[2 * n], parb[2 * n + 1:]
+        taus = np.arange(1, BOUNCE_SAMPLES + 1) / (BOUNCE_SAMPLES + 1)
+        s, _, _ = minimum_jerk_shape(taus)
+        b, _, _ = bounce_shape(taus)
+        gz, gq, gt, go = [], [], [], []
+        for i, (si, bi) in enumerate(zip(s, b, strict=True)):
+            qi = b0 + (bf - b0) * float(si) + (x - b0) * float(bi)
+            gz += [p[2] for p, _ in symbolic_frames(kin, qi, kin.clearance_frames)]
+            gq.append(qi)
+            if i % OBSTACLE_STRIDE == OBSTACLE_STRIDE - 1:
+                ci = _sphere_centers(kin, spheres, qi)
+                gt += [ci[k][2] - float(spheres.radii[k]) - mb for k in self.arm_idx]
+                go += _obstacle_g(ci, spheres.radii, obsb, mb, n_shapes, n_points)
+        self._pb = ca.nlpsol("avoid_pb", "ipopt",
+                             {"x": x, "p": parb, "f": ca.sumsqr(x - b0),
+                              "g": ca.vertcat(*gz, *gq, *gt, *go)}, _IPOPT_OPTIONS)
+        self._pb_sizes = (len(gz), len(gq) * n, len(gt), len(go))
+        self.build_time = time.perf_counter() - t0
+
+    def _obstacle_bounds(self, m: int, table_z: float) -> np.ndarray:
+        """Lower bounds of the table rows and the obstacle rows of ``m`` spheres."""
+        return np.concatenate([np.full(len(self.arm_idx), table_z),
+                               np.ones(self.n_shapes * m), np.zeros(self.n_points * m)])
+
+    def final_posture(self, theta0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
+                      shapes: Sequence[Obstacle], points: Sequence[Obstacle], *,
+                      table_z: float, margin: float, guess: np.ndarray | None = None,
+                      position_tol: float = 1e-3, rotation_tol: float = 1e-2) -> PostureResult:
+        """Solve Pa with eq. 9 (see :meth:`skills.posture.PostureSolver.final_posture`).
+
+        ``shapes`` and ``points`` are the obstacles (:func:`split_obstacles`), as many
+        as this solver was built for; ``table_z`` and ``margin`` in m.
+        """
+        kin = self.kin
+        th0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
+        pt, rd = np.asarray(position, dtype=float), np.asarray(rotation, dtype=float)
+        par = np.concatenate([th0, pt, rd.reshape(-1, order="F"), [margin],
+                              _pack(shapes, points)])
+        lo = self._obstacle_bounds(len(self.arm_idx), table_z)
+        lbg = np.concatenate([np.zeros(6), [0.0, -1.5], lo])
+        ubg = np.concatenate([np.zeros(6), [1.5, 1.5], np.full(lo.shape, np.inf)])
+        x0 = th0 if guess is None else np.clip(np.asarray(guess, dtype=float), kin.lower,
+                                               kin.upper)
+        t0 = time.perf_counter()
+        sol = self._pa(x0=x0, p=par, lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
+        elapsed = time.perf_counter() - t0
+        base = solver_for(kin)
+        q = base._clip(np.asarray(sol["x"]).reshape(-1))
+        ep, er = base._pose_errors(q, pt, rd, True)
+        ok = ep <= position_tol and er <= rotation_tol
+        status = self._pa.stats().get("return_status", "?")
+        msg = "" if ok else (f"IPOPT did not find a collision-free final posture ({status}; "
+                             f"tip error {ep * 1000:.1f} mm, {er:.3f} rad)")
+        return PostureResult(q, ok, "ipopt", ep, er, elapsed, msg,
+                             extra={"iterations": float(self._pa.stats().get("iter_count", 0))})
+
+    def bounce_posture(self, theta0: np.ndarray, thetaf: np.ndarray, min_heights: np.ndarray,
+                       guess: np.ndarray, shapes: Sequence[Obstacle],
+                       points: Sequence[Obstacle], *, table_z: float,
+                       margin: float) -> PostureResult:
+        """Solve Pb with eq. 13 (see :meth:`skills.posture.PostureSolver.bounce_posture`)."""
+        kin = self.kin
+        th0, thf = np.asarray(theta0, dtype=float), np.asarray(thetaf, dtype=float)
+        heights = np.asarray(min_heights, dtype=float)
+        k = len(kin.clearance_frames)
+        if heights.shape != (k,):
+            raise ValueError(f"min_heights: expected shape ({k},), got {heights.shape}")
+        count = BOUNCE_SAMPLES // OBSTACLE_STRIDE
+        lo = self._obstacle_bounds(len(self.spheres), table_z)
+        # g holds the table rows of every sample, then the obstacle rows of every sample.
+        n_t = len(self.arm_idx)
+        lo_t = np.full(n_t * count, table_z)
+        lo_o = np.tile(lo[n_t:], count)
+        lbg = np.concatenate([np.tile(heights, BOUNCE_SAMPLES), np.tile(kin.lower, BOUNCE_SAMPLES),
+                              lo_t, lo_o])
+        ubg = np.concatenate([np.full(k * BOUNCE_SAMPLES, np.inf),
+                              np.tile(kin.upper, BOUNCE_SAMPLES),
+                              np.full(lo_t.size + lo_o.size, np.inf)])
+        par = np.concatenate([th0, thf, [margin], _pack(shapes, points)])
+        t0 = time.perf_counter()
+        sol = self._pb(x0=np.clip(guess, kin.lower, kin.upper), p=par, lbx=kin.lower,
+                       ubx=kin.upper, lbg=lbg, ubg=ubg)
+        elapsed = time.perf_counter() - t0
+        q = np.clip(np.asarray(sol["x"]).reshape(-1), kin.lower, kin.upper)
+        ok = bool(self._pb.stats().get("success", False))
+        msg = "" if ok else (f"IPOPT did not find a collision-free bounce posture "
+                             f"({self._pb.stats().get('return_status', '?')})")
+        return PostureResult(q, ok, "ipopt", solve_time=elapsed, message=msg)
+
+
+#: Obstacles whose exact clearance at the unconstrained posture is below the margin plus this
+#: (m) enter the constrained program; farther ones are only checked afterwards.
+NEAR = 0.1
+
+
+def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.ndarray,
+                           position: np.ndarray, rotation: np.ndarray,
+                           obstacles: Sequence[Obstacle], *, table_z: float,
+                           margin: float) -> tuple[PostureResult, Hit | None]:
+    """Pa with the obstacle constraints (9): the posture and its closest approach (exact).
+
+    The obstacle-free Pa is solved first (:mod:`skills.posture`). Its optimum is
+    also the optimum of Pa with eq. 9 when it already keeps ``margin`` from every
+    obstacle (a smaller feasible set containing the optimum), which is the common
+    case; only otherwise is the constrained program solved, warm-started there,
+    with the obstacles that came within ``margin + NEAR``.
+
+    Returns
+    -------
+    PostureResult
+        ``extra['clearance']`` is the exact clearance (m) at ``q``,
+        ``extra['constrained']`` 1.0 when the program with eq. 9 was solved.
+    Hit or None
+        The closest sphere-obstacle pair at ``q`` (None without obstacles).
+    """
+    t0 = time.perf_counter()
+    base = solver_for(kin).final_posture(theta0, position, rotation)
+    hit = closest_hit(spheres, base.q, obstacles, table_z)
+    if not base.success or hit is None or hit.clearance >= margin - 1e-4:
+        return _with(base, hit, 0.0, time.perf_counter() - t0), hit
+    # The hand and fingers ride on the tip: where the tip pose puts them, no posture moves them.
+    grip = closest_hit(spheres, base.q, obstacles, None, spheres.gripper)
+    if grip is not None and grip.clearance < margin - 1e-4:
+        res = replace(base, success=False, message=f"at this grasp pose the gripper would hit: "
+                                                   f"{grip.message()}")
+        return _with(res, grip, 0.0, time.perf_counter() - t0), grip
+    cs = spheres.centers(base.q)
+    near = [o for o in obstacles
+            if float(np.min(signed_distance(cs, spheres.radii, o))) < margin + NEAR]
+    shapes, points = split_obstacles(near, cs)
+    solver = avoiding_solver_for(kin, spheres, len(shapes), len(points))
+    res = solver.final_posture(theta0, position, rotation, shapes, points, table_z=table_z,
+                               margin=margin, guess=base.q)
+    hit = closest_hit(spheres, res.q, obstacles, table_z)
+    if res.success and hit is not None and hit.clearance < margin - 1e-3:
+        res = replace(res, success=False, message=f"no final posture keeps {margin * 1000:.0f} "
+                                                  f"mm clear: {hit.message()}")
+    return _with(res, hit, 1.0, time.perf_counter() - t0), hit
+
+
+def _with(res: PostureResult, hit: Hit | None, constrained: float,
+          elapsed: float) -> PostureResult:
+    extra = dict(res.extra, constrained=constrained,
+                 clearance=np.inf if hit is None else hit.clearance)
+    return replace(res, solve_time=elapsed, extra=extra)
+
+
+_SOLVERS: dict[Hashable, AvoidingSolver] = {}
+
+
+def avoiding_solver_for(kin: ArmKinematics, spheres: ArmSpheres, n_shapes: int,
+                        n_points: int) -> AvoidingSolver:
+    """The :class:`AvoidingSolver` of an arm for an obstacle count, built once per process."""
+    key = (kin.key, id(spheres), n_shapes, n_points)
+    out = _SOLVERS.get(key)
+    if out is None:
+        out = AvoidingSolver(kin, spheres, n_shapes, n_points)
+        _SOLVERS[key] = out
+    return out
