@@ -420,3 +420,24 @@ def closest_hit(spheres: ArmSpheres, q: np.ndarray, obstacles: Sequence[Obstacle
         if best is None or d[i] < best.clearance:
             best = Hit(str(links[arm_only][i]), "the table", float(d[i]))
     return best
+
+
+def scene_obstacles(embodiment: EmbodimentSpec, world: WorldInterface, arm: str,
+                    state: RobotState | None, exclude: Iterable[str] = ()
+                    ) -> tuple[list[Obstacle], ArmSpheres]:
+    """What a movement of ``arm`` must keep clear of, and the arm's spheres.
+
+    Every believed object but ``exclude`` and those the arm's gripper already
+    touches or holds at ``state`` (within the margin: they move with the hand
+    or are being let go), plus the spheres of every other arm at its posture.
+    """
+    spheres = arm_spheres(embodiment, arm)
+    obstacles = world_obstacles(world, exclude)
+    if state is not None and arm in state.arms:
+        q = np.asarray(state.arms[arm].q, dtype=float)
+        cs = spheres.centers(q)[spheres.gripper]
+        radii = spheres.radii[spheres.gripper]
+        obstacles = [o for o in obstacles
+                     if not len(radii)
+                     or float(np.min(signed_distance(cs, radii, o))) >= spheres.margin]
+    return obstacles + other_arm_obstacles(embodiment, arm, state), spheres

@@ -9,10 +9,11 @@ control period.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from forethought.architecture.interfaces import ArmCommand, RobotCommand
-from forethought.skills.kinematics import ArmKinematics
-from forethought.skills.motion import JointTrajectory, cartesian_minimum_jerk
+from forethought.skills.kinematics import ArmKinematics, rotation_error
+from forethought.skills.motion import JointTrajectory, cartesian_minimum_jerk, minimum_jerk_shape
 
 
 def hold(arm: str, q: np.ndarray) -> RobotCommand:
@@ -66,32 +67,45 @@ class JointMotion:
 class CartesianLine:
     """Move the tip on a straight minimum-jerk line (seed 000 eq. 4 in Cartesian space).
 
-    Each period solves a few damped-least-squares iterations from the last
-    commanded posture toward the next point of the line, keeping the start
-    orientation, and clips the joint step to ``step_limit``.
+    The tip position follows ``p0 + (p1 − p0) s(t/T)`` with the minimum-jerk
+    profile ``s`` of eq. 4 applied to the path parameter; the orientation
+    turns from the start's to ``r1`` (if given) about one fixed axis with the
+    same profile. Each period solves a few damped-least-squares iterations
+    from the last commanded posture toward the next point of the line and
+    clips the joint step to ``step_limit`` (counted in ``clipped``).
     """
 
     def __init__(self, arm: str, kin: ArmKinematics, q0: np.ndarray, p1: np.ndarray,
-                 duration: float, dt: float, step_limit: np.ndarray) -> None:
+                 duration: float, dt: float, step_limit: np.ndarray,
+                 r1: np.ndarray | None = None) -> None:
         self.arm = arm
         self.kin = kin
         self.q = np.asarray(q0, dtype=float).copy()
         self.p0, self.r0 = kin.fk(self.q)
         self.p1 = np.asarray(p1, dtype=float)
+        self.turn = (np.zeros(3) if r1 is None
+                     else rotation_error(np.asarray(r1, dtype=float), self.r0))
         self.duration = duration
         self.dt = dt
         self.step_limit = step_limit
         self.periods = int(np.ceil(duration / dt - 1e-9))
         self.clipped = 0
 
+    def pose_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Tip position (3,) m and rotation (3, 3) of the line at time ``t`` s (clamped)."""
+        tau = min(max(t / self.duration, 0.0), 1.0)
+        s = float(minimum_jerk_shape(tau)[0])
+        p, _ = cartesian_minimum_jerk(self.p0, self.p1, self.duration, t)
+        return p, np.asarray(pin.exp3(self.turn * s)) @ self.r0
+
     def command(self, k: int) -> RobotCommand:
         t = min((k + 1) * self.dt, self.duration)
-        p, _ = cartesian_minimum_jerk(self.p0, self.p1, self.duration, t)
-        return self.toward(p)
+        p, r = self.pose_at(t)
+        return self.toward(p, r)
 
-    def toward(self, p: np.ndarray) -> RobotCommand:
-        """Command one period's step toward tip position ``p`` (m) with the start orientation."""
-        ik = self.kin.ik_dls(self.q, p, self.r0, max_iterations=4)
+    def toward(self, p: np.ndarray, r: np.ndarray | None = None) -> RobotCommand:
+        """Command one period's step toward tip position ``p`` (m), rotation ``r`` (start's)."""
+        ik = self.kin.ik_dls(self.q, p, self.r0 if r is None else r, max_iterations=4)
         dq = ik.q - self.q
         big = np.abs(dq) > self.step_limit
         if big.any():
@@ -99,6 +113,30 @@ class CartesianLine:
             dq = np.clip(dq, -self.step_limit, self.step_limit)
         self.q = self.q + dq
         return arm_command(self.arm, self.q, dq / self.dt)
+
+    def finished(self, k: int) -> bool:
+        return k >= self.periods
+
+
+class Chain:
+    """Run commanders one after the other (for example a joint movement, then a straight line).
+
+    ``command(k)`` and ``finished(k)`` count periods over the whole chain; after
+    the last part ends, the last part's final command repeats (it holds).
+    """
+
+    def __init__(self, parts: list[JointMotion | CartesianLine]) -> None:
+        if not parts:
+            raise ValueError("Chain: expected at least one part, got none")
+        self.parts = parts
+        self.starts = np.cumsum([0] + [p.periods for p in parts[:-1]]).tolist()
+        self.periods = int(sum(p.periods for p in parts))
+
+    def command(self, k: int) -> RobotCommand:
+        for part, start in zip(reversed(self.parts), reversed(self.starts), strict=True):
+            if k >= start:
+                return part.command(k - start)
+        return self.parts[0].command(k)
 
     def finished(self, k: int) -> bool:
         return k >= self.periods

@@ -1,9 +1,13 @@
-"""Motion planning of the shipped skills: joint-space plans to a tip pose that clear the table.
+"""Motion planning of the shipped skills: joint-space plans to a tip pose that clear obstacles.
 
 :func:`plan_to_pose` puts together the final posture (:mod:`skills.posture`,
-problem Pa), the minimum-jerk movement (:mod:`skills.motion`) and, when the
-direct path dips below the table margin, a bounce (problem Pb), within the
-joint speeds the robot's arbitrator allows (:func:`planning_speed`).
+problem Pa, with the obstacle constraints of :mod:`skills.avoidance` when
+there are obstacles), the minimum-jerk movement (:mod:`skills.motion`) and,
+when the direct path dips below the table margin or brings an arm sphere
+within the collision margin of an obstacle (:mod:`skills.collision`), a
+bounce (problem Pb), within the joint speeds the robot's arbitrator allows
+(:func:`planning_speed`). A path no bounce clears fails with a message that
+names the link and what it would hit.
 """
 
 from __future__ import annotations
@@ -13,10 +17,16 @@ from collections.abc import Sequence
 import numpy as np
 
 from forethought.architecture.interfaces.geometry import max_joint_steps
+from forethought.skills.avoidance import (
+    avoiding_solver_for,
+    collision_free_posture,
+    split_obstacles,
+)
 from forethought.skills.base import SkillContext
+from forethought.skills.collision import ArmSpheres, Hit, Obstacle, closest_hit
 from forethought.skills.kinematics import ArmKinematics
 from forethought.skills.motion import JointTrajectory, minimum_duration
-from forethought.skills.posture import solver_for
+from forethought.skills.posture import PostureResult, solver_for
 
 #: Fraction of a joint's velocity limit a planned movement may use at its peak.
 SPEED_FRACTION = 0.8
@@ -50,13 +60,14 @@ class MotionPlan:
 
     def __init__(self, trajectory: JointTrajectory | None, message: str = "",
                  notes: Sequence[str] = (), *, lengthened: bool = False, bounced: bool = False,
-                 clearance: float = 0.0) -> None:
+                 clearance: float = 0.0, hit: Hit | None = None) -> None:
         self.trajectory = trajectory
         self.message = message
         self.notes = list(notes)
         self.lengthened = lengthened
         self.bounced = bounced
         self.clearance = clearance  # m, lowest margin of the path above the table bounds
+        self.hit = hit  # closest approach of an arm sphere to an obstacle along the path
 
 
 #: Samples (including both ends) at which a planned path is checked against the table.
@@ -84,26 +95,60 @@ def path_clearance(kin: ArmKinematics, trajectory: JointTrajectory, bounds: np.n
     return float(min(np.min(kin.clearance_points(q)[:, 2] - bounds) for q in qs))
 
 
+def path_hit(spheres: ArmSpheres, trajectory: JointTrajectory, obstacles: Sequence[Obstacle],
+             table_z: float, samples: int = PATH_SAMPLES) -> Hit | None:
+    """The closest approach of an arm sphere to an obstacle (or the table) along a path."""
+    qs, _ = trajectory.sample(np.linspace(0.0, trajectory.duration, samples))
+    worst: Hit | None = None
+    for q in qs:
+        h = closest_hit(spheres, q, obstacles, table_z)
+        if h is not None and (worst is None or h.clearance < worst.clearance):
+            worst = h
+    return worst
+
+
+def _allowed(spheres: ArmSpheres, q0: np.ndarray, qf: np.ndarray,
+             obstacles: Sequence[Obstacle], table_z: float, margin: float) -> float:
+    """Clearance (m) a path must keep: the margin, or 1 mm less than at a closer end."""
+    ends = [closest_hit(spheres, q, obstacles, table_z) for q in (q0, qf)]
+    return min([margin] + [h.clearance - 0.001 for h in ends if h is not None])
+
+
+def _final_posture(kin: ArmKinematics, q0: np.ndarray, position: np.ndarray,
+                   rotation: np.ndarray, obstacles: Sequence[Obstacle],
+                   spheres: ArmSpheres | None, table_z: float) -> PostureResult:
+    if spheres is None:
+        return solver_for(kin).final_posture(q0, position, rotation)
+    res, _ = collision_free_posture(kin, spheres, q0, position, rotation, obstacles,
+                                    table_z=table_z, margin=spheres.margin)
+    return res
+
+
 def plan_to_pose(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position: np.ndarray,
                  rotation: np.ndarray, duration: float, *, table_z: float,
-                 margin: float = TABLE_MARGIN) -> MotionPlan:
-    """Plan a table-clear movement of the tip to a pose (seed 000 eq. 3-15).
+                 margin: float = TABLE_MARGIN, obstacles: Sequence[Obstacle] = (),
+                 spheres: ArmSpheres | None = None) -> MotionPlan:
+    """Plan a collision-free movement of the tip to a pose (seed 000 eq. 3-15).
 
-    1. Solve the final posture (Pa) from ``q0``.
+    1. Solve the final posture (Pa) from ``q0``; with ``spheres``, keeping
+       ``spheres.margin`` from ``obstacles`` and the table (eq. 9).
     2. Minimum-jerk joint trajectory over ``duration``, lengthened if a joint
        would exceed :func:`planning_speed`.
-    3. Check the tip and fingers against the table at :data:`PATH_SAMPLES`
-       instants; if they dip below, add a bounce (eq. 5) whose posture solves
-       Pb, starting from a raised via-posture found by IK, and check again.
+    3. Check the tip and fingers against the table, and with ``spheres`` the
+       arm's spheres against the obstacles, at :data:`PATH_SAMPLES` instants;
+       if the path dips below or comes too close, add a bounce (eq. 5) whose
+       posture solves Pb (with eq. 13 against the obstacles), starting from a
+       raised via-posture found by IK, and check again.
     """
-    solver = solver_for(kin)
     q0 = np.clip(np.asarray(q0, dtype=float), kin.lower, kin.upper)
-    pa = solver.final_posture(q0, position, rotation)
+    pa = _final_posture(kin, q0, position, rotation, obstacles, spheres, table_z)
     if not pa.success:
         return MotionPlan(None, f"no final posture puts the tip at "
                                 f"({position[0]:.3f}, {position[1]:.3f}, {position[2]:.3f}) m: "
                                 f"{pa.message}")
     notes = [] if pa.method == "ipopt" else [f"final posture by DLS ({pa.message})"]
+    if pa.extra.get("constrained"):
+        notes.append("final posture moved away from an obstacle (eq. 9)")
     qf = pa.q
     speed = planning_speed(ctx, kin)
     need = minimum_duration(q0, qf, speed)
@@ -111,28 +156,60 @@ def plan_to_pose(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position
     traj = JointTrajectory(q0, qf, max(duration, need, ctx.control_dt))
     bounds = clearance_bounds(kin, q0, qf, table_z, margin)
     low = path_clearance(kin, traj, bounds)
-    bounced = False
-    if low < 0.0:
-        bounced = True
-        p0, _ = kin.fk(q0)
-        via_p = 0.5 * (p0 + np.asarray(position))
-        via_p[2] = max(p0[2], float(position[2])) + BOUNCE_RAISE
-        via = kin.ik_dls(0.5 * (q0 + qf), via_p, rotation, max_iterations=100).q
-        guess = np.clip(via + 0.5 * q0 - 0.5 * qf, kin.lower, kin.upper)
-        # A few mm of slack: Pb holds at its samples, the check also looks between them.
-        pb = solver.bounce_posture(q0, qf, bounds + 0.003, guess)
-        thetab = pb.q if pb.success else guess
-        need = minimum_duration(q0, qf, speed, thetab)
-        lengthened = lengthened or need > duration
-        traj = JointTrajectory(q0, qf, max(duration, need), thetab)
-        low = path_clearance(kin, traj, bounds)
-        if low < -1e-3:
-            return MotionPlan(None, f"the direct path dips {-low * 1000:.0f} mm below the table "
-                                    f"margin and no bounce posture clears it ({pb.message})",
-                              clearance=low)
-        notes.append("bounce posture added to clear the table"
-                     + ("" if pb.success else " (raised via-posture; Pb failed)"))
+    allowed, hit = 0.0, None
+    if spheres is not None:
+        allowed = _allowed(spheres, q0, qf, obstacles, table_z, spheres.margin)
+        hit = path_hit(spheres, traj, obstacles, table_z)
+    collides = hit is not None and hit.clearance < allowed - 1e-4
+    if low >= 0.0 and not collides:
+        return _done(traj, notes, duration, lengthened, False, low, hit)
+    p0, _ = kin.fk(q0)
+    via_p = 0.5 * (p0 + np.asarray(position))
+    via_p[2] = max(p0[2], float(position[2])) + BOUNCE_RAISE
+    via = kin.ik_dls(0.5 * (q0 + qf), via_p, rotation, max_iterations=100).q
+    guess = np.clip(via + 0.5 * q0 - 0.5 * qf, kin.lower, kin.upper)
+    # A few mm of slack: Pb holds at its samples, the check also looks between them.
+    pb = _bounce(kin, spheres, q0, qf, bounds + 0.003, guess, obstacles, table_z, allowed)
+    thetab = pb.q if pb.success else guess
+    need = minimum_duration(q0, qf, speed, thetab)
+    lengthened = lengthened or need > duration
+    traj = JointTrajectory(q0, qf, max(duration, need), thetab)
+    low = path_clearance(kin, traj, bounds)
+    if low < -1e-3:
+        return MotionPlan(None, f"the direct path dips {-low * 1000:.0f} mm below the table "
+                                f"margin and no bounce posture clears it ({pb.message})",
+                          clearance=low)
+    if spheres is not None:
+        hit = path_hit(spheres, traj, obstacles, table_z)
+        if hit is not None and hit.clearance < allowed - 1e-3:
+            return MotionPlan(None, f"the direct path would collide and no bounce posture "
+                                    f"clears it ({pb.message or 'Pb solved at its samples'}): "
+                                    f"{hit.message()}", clearance=low, hit=hit)
+    notes.append("bounce posture added to clear " + ("the table" if not collides else
+                                                      f"{hit.obstacle if hit else 'an obstacle'}")
+                 + ("" if pb.success else " (raised via-posture; Pb failed)"))
+    return _done(traj, notes, duration, lengthened, True, low, hit)
+
+
+def _bounce(kin: ArmKinematics, spheres: ArmSpheres | None, q0: np.ndarray, qf: np.ndarray,
+            heights: np.ndarray, guess: np.ndarray, obstacles: Sequence[Obstacle],
+            table_z: float, allowed: float) -> PostureResult:
+    """Pb: against the table only, or with the obstacles near the path (eq. 13)."""
+    if spheres is None or not obstacles:
+        return solver_for(kin).bounce_posture(q0, qf, heights, guess)
+    mid = JointTrajectory(q0, qf, 1.0).sample(np.linspace(0.0, 1.0, 5))[0]
+    near = np.vstack([spheres.centers(q) for q in mid])
+    shapes, points = split_obstacles(obstacles, near)
+    solver = avoiding_solver_for(kin, spheres, len(shapes), len(points))
+    # Aim a few mm beyond what the check demands: the samples of Pb are sparser than its.
+    return solver.bounce_posture(q0, qf, heights, guess, shapes, points, table_z=table_z,
+                                 margin=max(allowed, 0.0) + 0.005)
+
+
+def _done(traj: JointTrajectory, notes: list[str], duration: float, lengthened: bool,
+          bounced: bool, low: float, hit: Hit | None) -> MotionPlan:
     if lengthened:
         notes.append(f"duration lengthened from {duration:.2f} s to {traj.duration:.2f} s "
                      f"to respect the joint velocity limits")
-    return MotionPlan(traj, notes=notes, lengthened=lengthened, bounced=bounced, clearance=low)
+    return MotionPlan(traj, notes=notes, lengthened=lengthened, bounced=bounced, clearance=low,
+                      hit=hit)

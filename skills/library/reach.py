@@ -45,17 +45,20 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
+from forethought.skills.approach import ReachPlan, plan_reach
 from forethought.skills.base import Done, Skill
-from forethought.skills.commanders import JointMotion, hold
+from forethought.skills.collision import scene_obstacles
+from forethought.skills.commanders import Chain, hold
 from forethought.skills.context import arm_kinematics, lookup_target
 from forethought.skills.kinematics import tip_error
-from forethought.skills.planning import MotionPlan, plan_to_pose
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 from forethought.skills.posture import grasp_rotation
 from forethought.skills.sensors import wrist_force
 
 #: Longest time (s) the final posture is held waiting for the tip to settle.
 SETTLE_TIME = 0.5
+#: m: a reach to an object with an offset up to this grasps it (straight final segment).
+ONTO_OBJECT = 0.03
 
 
 class Reach(Skill):
@@ -104,26 +107,28 @@ class Reach(Skill):
         self.contact_force: float = p.contact_force
         self.tolerance: float = p.tolerance
         self.error: str | None = None
-        self.motion: JointMotion | None = None
-        self.plan: MotionPlan | None = None
+        self.motion: Chain | None = None
+        self.plan: ReachPlan | None = None
         self.k = 0
         self.settle_start: float | None = None
         self.final_error = float("nan")
         name: str = p.target
         try:
-            target, yaw_t, _ = lookup_target(ctx.world, name)
+            target, yaw_t, belief = lookup_target(ctx.world, name)
         except KeyError as e:
             self.error = f"{ctx.path}: reach: {e.args[0]}"
             return
         self.position = target + p.offset
         self.rotation = grasp_rotation(yaw_t + p.yaw)
-        self.plan = plan_to_pose(ctx, self.kin, self.q_last, self.position, self.rotation,
-                                 p.duration, table_z=ctx.world.table_height())
-        if self.plan.trajectory is None:
+        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, arm, state, (name,))
+        onto = belief is not None and float(np.linalg.norm(p.offset)) <= ONTO_OBJECT
+        self.plan = plan_reach(ctx, self.kin, self.q_last, self.position, self.rotation,
+                               p.duration, table_z=ctx.world.table_height(), onto_object=onto,
+                               obstacles=obstacles, spheres=spheres)
+        if self.plan.motion is None:
             self.error = f"{ctx.path}: reach '{name}': {self.plan.message}"
             return
-        self.motion = JointMotion(arm, self.plan.trajectory, ctx.control_dt,
-                                  self.kin.lower, self.kin.upper)
+        self.motion = self.plan.motion
 
     def step(self, state: RobotState) -> RobotCommand | Done:
         arm = self.ctx.arm
@@ -162,8 +167,8 @@ class Reach(Skill):
         out: dict[str, Any] = {}
         if np.isfinite(self.final_error):
             out["tip_error"] = self.final_error
-        if self.plan is not None and self.plan.trajectory is not None:
-            out["planned_duration"] = self.plan.trajectory.duration
+        if self.plan is not None and self.plan.motion is not None:
+            out["planned_duration"] = self.plan.duration
             out["lengthened"] = 1.0 if self.plan.lengthened else 0.0
             out["bounce"] = 1.0 if self.plan.bounced else 0.0
         return out
