@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,6 +45,7 @@ from forethought.architecture.interfaces.geometry import quat_conjugate, quat_mu
 from forethought.world_model.signals import collect_signals
 
 if TYPE_CHECKING:
+    from forethought.simulator.contacts import RobotContact
     from forethought.simulator.physics import PhysicsWorld
 
 #: Joint differences (rad) below this are left alone by sync_robot, so a belief that
@@ -54,6 +55,10 @@ JOINT_SYNC_EPS = 1e-4
 WIDTH_SYNC_EPS = 5e-4
 #: A gripper whose width changes slower than this (m/s) is at rest.
 WIDTH_REST_SPEED = 1e-3
+#: N: an unplanned robot contact (simulator.contacts.RobotContact) this strong during a
+#: prediction is a collision: it is named in the predicted outcome's message, and a
+#: predicted success becomes a predicted failure.
+COLLISION_FORCE = 5.0
 
 
 # --------------------------------------------------------------------------- pose maths
@@ -99,6 +104,8 @@ class Prediction:
     start_time: float  # s, belief time when the run started
     end_time: float  # s
     open: bool = True  # False once adopted or discarded
+    #: The strongest unplanned robot contacts seen during the run (see :class:`_ContactWatch`).
+    collisions: tuple[RobotContact, ...] = ()
 
     @property
     def outcome(self) -> str:
@@ -329,8 +336,9 @@ class BeliefWorld:
         arm_names = self._arms(arms)
         start = self.physics.save()
         t0 = self.physics.time
+        watch = _ContactWatch(self.physics)
         try:
-            result = run(self.physics)
+            result = watch.report(run(watch))
             signals = collect_signals(self.physics, result, arm_names)
             end = self.physics.save()
             t1 = self.physics.time
@@ -338,7 +346,7 @@ class BeliefWorld:
             self.physics.restore(start)
             self.physics.discard(start)
         return Prediction(result=result, signals=signals, end_state=end, arms=arm_names,
-                          start_time=t0, end_time=t1)
+                          start_time=t0, end_time=t1, collisions=watch.collisions())
 
     def adopt(self, prediction: Prediction) -> None:
         """Make the predicted end state the belief (the prior before the perception update)."""
@@ -374,3 +382,44 @@ class BeliefWorld:
     def __exit__(self, *exc: Any) -> None:
         self.close()
 
+
+
+class _ContactWatch:
+    """The belief's robot during a prediction, watching for collisions after every step.
+
+    It is the :class:`~simulator.physics.PhysicsWorld` itself for the skill
+    (every attribute is passed through); after each ``step`` it records the
+    unplanned robot contacts (``PhysicsWorld.robot_collisions``), keeping the
+    largest force per (link, other) pair.
+    """
+
+    def __init__(self, physics: PhysicsWorld) -> None:
+        self._physics = physics
+        self._worst: dict[tuple[str, str, str], RobotContact] = {}
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._physics, name)
+
+    def step(self, command: Any, n: int = 1) -> RobotState:
+        state = self._physics.step(command, n)
+        for c in self._physics.robot_collisions():
+            key = (c.arm, c.link, c.other)
+            if c.force >= COLLISION_FORCE and (key not in self._worst
+                                               or c.force > self._worst[key].force):
+                self._worst[key] = c
+        return state
+
+    def collisions(self) -> tuple[RobotContact, ...]:
+        """The recorded collisions, strongest first."""
+        return tuple(sorted(self._worst.values(), key=lambda c: -c.force))
+
+    def report(self, result: SkillResult) -> SkillResult:
+        """``result`` with the collisions named first in its message (success -> failure)."""
+        found = self.collisions()
+        if not found:
+            return result
+        text = "; ".join(c.message() for c in found[:3])
+        more = f" (and {len(found) - 3} more)" if len(found) > 3 else ""
+        outcome = "failure" if result.outcome == "success" else result.outcome
+        message = f"{text}{more}" + (f"; {result.message}" if result.message else "")
+        return replace(result, outcome=outcome, message=message)
