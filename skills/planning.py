@@ -74,6 +74,9 @@ class MotionPlan:
 PATH_SAMPLES = 21
 #: How far (m) above the higher end of a movement the raised via-posture of a bounce goes.
 BOUNCE_RAISE = 0.15
+#: Extra clearance (m) Pb aims for beyond what the path check demands, tried in turn: its
+#: obstacle samples are sparser than the check's.
+BOUNCE_SLACK = (0.005, 0.02)
 
 
 def clearance_bounds(kin: ArmKinematics, q0: np.ndarray, qf: np.ndarray, table_z: float,
@@ -168,23 +171,27 @@ def plan_to_pose(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position
     via_p[2] = max(p0[2], float(position[2])) + BOUNCE_RAISE
     via = kin.ik_dls(0.5 * (q0 + qf), via_p, rotation, max_iterations=100).q
     guess = np.clip(via + 0.5 * q0 - 0.5 * qf, kin.lower, kin.upper)
-    # A few mm of slack: Pb holds at its samples, the check also looks between them.
-    pb = _bounce(kin, spheres, q0, qf, bounds + 0.003, guess, obstacles, table_z, allowed)
-    thetab = pb.q if pb.success else guess
-    need = minimum_duration(q0, qf, speed, thetab)
+    # Slack: Pb holds at its samples, the check also looks between them; more if needed.
+    for extra in BOUNCE_SLACK:
+        pb = _bounce(kin, spheres, q0, qf, bounds + 0.003, guess, obstacles, table_z,
+                     allowed + extra)
+        thetab = pb.q if pb.success else guess
+        need = minimum_duration(q0, qf, speed, thetab)
+        traj = JointTrajectory(q0, qf, max(duration, need), thetab)
+        low = path_clearance(kin, traj, bounds)
+        hit = None if spheres is None else path_hit(spheres, traj, obstacles, table_z)
+        if low >= -1e-3 and (hit is None or hit.clearance >= allowed - 1e-3):
+            break
+        guess = thetab
     lengthened = lengthened or need > duration
-    traj = JointTrajectory(q0, qf, max(duration, need), thetab)
-    low = path_clearance(kin, traj, bounds)
     if low < -1e-3:
         return MotionPlan(None, f"the direct path dips {-low * 1000:.0f} mm below the table "
                                 f"margin and no bounce posture clears it ({pb.message})",
                           clearance=low)
-    if spheres is not None:
-        hit = path_hit(spheres, traj, obstacles, table_z)
-        if hit is not None and hit.clearance < allowed - 1e-3:
-            return MotionPlan(None, f"the direct path would collide and no bounce posture "
-                                    f"clears it ({pb.message or 'Pb solved at its samples'}): "
-                                    f"{hit.message()}", clearance=low, hit=hit)
+    if hit is not None and hit.clearance < allowed - 1e-3:
+        return MotionPlan(None, f"the direct path would collide and no bounce posture "
+                                f"clears it ({pb.message or 'Pb solved at its samples'}): "
+                                f"{hit.message()}", clearance=low, hit=hit)
     notes.append("bounce posture added to clear " + ("the table" if not collides else
                                                       f"{hit.obstacle if hit else 'an obstacle'}")
                  + ("" if pb.success else " (raised via-posture; Pb failed)"))
@@ -193,7 +200,7 @@ def plan_to_pose(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position
 
 def _bounce(kin: ArmKinematics, spheres: ArmSpheres | None, q0: np.ndarray, qf: np.ndarray,
             heights: np.ndarray, guess: np.ndarray, obstacles: Sequence[Obstacle],
-            table_z: float, allowed: float) -> PostureResult:
+            table_z: float, aim: float) -> PostureResult:
     """Pb: against the table only, or with the obstacles near the path (eq. 13)."""
     if spheres is None or not obstacles:
         return solver_for(kin).bounce_posture(q0, qf, heights, guess)
@@ -201,9 +208,8 @@ def _bounce(kin: ArmKinematics, spheres: ArmSpheres | None, q0: np.ndarray, qf: 
     near = np.vstack([spheres.centers(q) for q in mid])
     shapes, points = split_obstacles(obstacles, near)
     solver = avoiding_solver_for(kin, spheres, len(shapes), len(points))
-    # Aim a few mm beyond what the check demands: the samples of Pb are sparser than its.
     return solver.bounce_posture(q0, qf, heights, guess, shapes, points, table_z=table_z,
-                                 margin=max(allowed, 0.0) + 0.005)
+                                 margin=max(aim, 0.0))
 
 
 def _done(traj: JointTrajectory, notes: list[str], duration: float, lengthened: bool,
