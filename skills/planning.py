@@ -68,6 +68,7 @@ class MotionPlan:
         self.bounced = bounced
         self.clearance = clearance  # m, lowest margin of the path above the table bounds
         self.hit = hit  # closest approach of an arm sphere to an obstacle along the path
+        self.bounce_times: list[float] = []  # s, wall time of each Pb solve
 
 
 #: Samples (including both ends) at which a planned path is checked against the table.
@@ -172,9 +173,11 @@ def plan_to_pose(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position
     via = kin.ik_dls(0.5 * (q0 + qf), via_p, rotation, max_iterations=100).q
     guess = np.clip(via + 0.5 * q0 - 0.5 * qf, kin.lower, kin.upper)
     # Slack: Pb holds at its samples, the check also looks between them; more if needed.
+    pb_times = []
     for extra in BOUNCE_SLACK:
         pb = _bounce(kin, spheres, q0, qf, bounds + 0.003, guess, obstacles, table_z,
                      allowed + extra)
+        pb_times.append(pb.solve_time)
         thetab = pb.q if pb.success else guess
         need = minimum_duration(q0, qf, speed, thetab)
         traj = JointTrajectory(q0, qf, max(duration, need), thetab)
@@ -189,13 +192,17 @@ def plan_to_pose(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position
                                 f"margin and no bounce posture clears it ({pb.message})",
                           clearance=low)
     if hit is not None and hit.clearance < allowed - 1e-3:
-        return MotionPlan(None, f"the direct path would collide and no bounce posture "
+        plan = MotionPlan(None, f"the direct path would collide and no bounce posture "
                                 f"clears it ({pb.message or 'Pb solved at its samples'}): "
                                 f"{hit.message()}", clearance=low, hit=hit)
+        plan.bounce_times = pb_times
+        return plan
     notes.append("bounce posture added to clear " + ("the table" if not collides else
                                                       f"{hit.obstacle if hit else 'an obstacle'}")
                  + ("" if pb.success else " (raised via-posture; Pb failed)"))
-    return _done(traj, notes, duration, lengthened, True, low, hit)
+    plan = _done(traj, notes, duration, lengthened, True, low, hit)
+    plan.bounce_times = pb_times
+    return plan
 
 
 def _bounce(kin: ArmKinematics, spheres: ArmSpheres | None, q0: np.ndarray, qf: np.ndarray,
