@@ -51,7 +51,7 @@ from forethought.skills.posture import (
 
 #: At most this many boxes/cylinders, and sphere obstacles, enter a program (the nearest).
 MAX_SHAPES = 4
-MAX_POINTS = 12
+MAX_POINTS = 6
 #: Pb checks the obstacles at every OBSTACLE_STRIDE-th of its BOUNCE_SAMPLES samples.
 OBSTACLE_STRIDE = 2
 _SHAPE_PARAMS = 16  # centre 3, rotation 9 (column-major), half sizes 3, box flag 1

@@ -77,7 +77,7 @@ PATH_SAMPLES = 21
 BOUNCE_RAISE = 0.15
 #: Extra clearance (m) Pb aims for beyond what the path check demands, tried in turn: its
 #: obstacle samples are sparser than the check's.
-BOUNCE_SLACK = (0.005, 0.02)
+BOUNCE_SLACK = (0.005, 0.02, 0.04)
 
 
 def clearance_bounds(kin: ArmKinematics, q0: np.ndarray, qf: np.ndarray, table_z: float,
