@@ -269,11 +269,23 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
     solver = avoiding_solver_for(kin, spheres, len(shapes), len(points))
     res = solver.final_posture(theta0, position, rotation, shapes, points, table_z=table_z,
                                margin=margin, guess=base.q)
+    first = hit
     hit = closest_hit(spheres, res.q, obstacles, table_z)
-    if res.success and hit is not None and hit.clearance < margin - 1e-3:
+    if not res.success:
+        # Name what the posture nearest the start would hit, not the solver's tip error.
+        res = replace(res, q=base.q, message=f"no final posture keeps {margin * 1000:.0f} mm "
+                                             f"clear (IPOPT: "
+                                             f"{_pa_status(solver)}): {first.message()}")
+        return _with(res, first, 1.0, time.perf_counter() - t0), first
+    if hit is not None and hit.clearance < margin - 1e-3:
         res = replace(res, success=False, message=f"no final posture keeps {margin * 1000:.0f} "
                                                   f"mm clear: {hit.message()}")
     return _with(res, hit, 1.0, time.perf_counter() - t0), hit
+
+
+def _pa_status(solver: AvoidingSolver) -> str:
+    """IPOPT's return status of the solver's last Pa solve."""
+    return str(solver._pa.stats().get("return_status", "?"))
 
 
 def _with(res: PostureResult, hit: Hit | None, constrained: float,

@@ -142,3 +142,29 @@ def test_pa_reports_a_gripper_that_would_hit_a_neighbour_at_the_grasp() -> None:
     assert hit is not None and hit.obstacle == "object 'box2'"
     assert "gripper would hit" in res.message and "box2" in res.message
     assert hit.link in ("panda_leftfinger", "panda_rightfinger", "panda_hand")
+
+
+def test_dual_panda_left_arm_never_takes_a_posture_through_the_right_arm() -> None:
+    """The obstacle-free posture puts the left arm's link 4 into the right arm (28 mm deep)."""
+    from forethought.architecture.interfaces import ArmState, RobotState
+    from forethought.skills.collision import other_arm_obstacles
+
+    emb = load_embodiment("dual_panda")
+    kin, sph = kinematics_for(emb)["left"], arm_spheres(emb, "left")
+    z = np.zeros(7)
+    state = RobotState(0.0, {a.name: ArmState(np.asarray(a.home), z, z, np.zeros(6))
+                             for a in emb.arms}, {})
+    obs = other_arm_obstacles(emb, "left", state)
+    assert obs and all(o.name.startswith("arm 'right' link ") for o in obs)
+    home, target = np.asarray(emb.arm("left").home), np.array([0.1, -0.2, 0.05])
+    free = solver_for(kin).final_posture(home, target, grasp_rotation(0.0))
+    before = closest_hit(sph, free.q, obs, 0.0)
+    assert free.success and before is not None and before.clearance < -0.01
+    res, hit = collision_free_posture(kin, sph, home, target, grasp_rotation(0.0), obs,
+                                      table_z=0.0, margin=sph.margin)
+    if res.success:
+        assert hit is not None and hit.clearance >= sph.margin - 1e-3
+    else:
+        assert "collision: arm link panda_" in res.message
+        assert "with arm 'right' link panda_" in res.message
+        assert "tip error" not in res.message
