@@ -29,15 +29,20 @@ A parallel gripper is symmetric under a half turn, so the posture problem also
 accepts the yaw + π branch and keeps whichever is nearer the current posture.
 The tip position is the marker's position plus ``offset`` (world frame).
 
-Plan (on start): the final posture solves Pa (seed 000 eq. 6-10, see
-:mod:`skills.posture`); the joints follow the minimum-jerk direct movement of
-eq. 4 over ``duration`` (lengthened if a joint would exceed the velocity
-limits, which the robot's arbitrator enforces); the tip and fingers are
-checked against the table at 21 instants, and a bounce (eq. 5, posture from
-Pb, eq. 11-15) is added when they dip below it (the check knows nothing of
-a held object: carry it high, as the shipped tasks do). Run: one trajectory point per
-control period (position and velocity), then hold the final posture up to
-0.5 s until the tip is within ``tolerance`` of the target.
+Plan (on start; :mod:`skills.approach`, docs/motion.md): the final posture
+solves Pa (seed 000 eq. 6-10, with the obstacle clearance of eq. 9 from the
+arm's collision spheres, :mod:`skills.avoidance`); obstacles are the table,
+the other believed objects and, on a two-armed robot, the other arm. A reach
+onto a grasp (an object target with ``offset`` within 3 cm) that is short and
+hardly turns the hand is one straight Cartesian line with the minimum-jerk
+time law; onto a grasp from farther away, a joint-space move to a pre-grasp
+10 cm back along the approach axis, then the straight line. Other reaches
+follow the minimum-jerk direct movement of eq. 4 over ``duration`` (lengthened
+if a joint would exceed the velocity limits), with a bounce (eq. 5, posture
+from Pb, eq. 11-15) when the direct path would come too close to an obstacle;
+a path no bounce clears fails naming the link and what it would hit. Run: one
+trajectory point per control period, then hold the final posture up to 0.5 s
+until the tip is within ``tolerance`` of the target.
 
 Outcomes: ``success``; ``failure`` (no posture or path, or the tip did not
 settle within tolerance: the message gives the error); ``contact`` when
@@ -60,19 +65,22 @@ from forethought.architecture.interfaces import (
     SkillSpec,
 )
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.skills.approach import ReachPlan, plan_reach
 from forethought.skills.base import Done, Skill
-from forethought.skills.commanders import JointMotion, hold
+from forethought.skills.collision import scene_obstacles
+from forethought.skills.commanders import Chain, hold
 from forethought.skills.context import arm_kinematics, gripper_of, lookup_target
 from forethought.skills.grasp_choice import GRASP_CHOICES, choose_grasp, rotate_z
 from forethought.skills.grasp_planner import Grasp
 from forethought.skills.kinematics import tip_error
-from forethought.skills.planning import MotionPlan, plan_to_pose
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 from forethought.skills.posture import grasp_rotation
 from forethought.skills.sensors import wrist_force
 
 #: Longest time (s) the final posture is held waiting for the tip to settle.
 SETTLE_TIME = 0.5
+#: m: a reach to an object with an offset up to this grasps it (straight final segment).
+ONTO_OBJECT = 0.03
 
 
 class Reach(Skill):
@@ -152,9 +160,9 @@ class Reach(Skill):
         self.guarded: bool = p.guarded
         self.contact_force: float = p.contact_force
         self.tolerance: float = p.tolerance
-        self.error = None
-        self.motion: JointMotion | None = None
-        self.plan: MotionPlan | None = None
+        self.error: str | None = None
+        self.motion: Chain | None = None
+        self.plan: ReachPlan | None = None
         self.k = 0
         self.settle_start: float | None = None
         self.final_error = float("nan")
@@ -171,13 +179,16 @@ class Reach(Skill):
         if pose is None:
             return
         self.position, self.rotation = pose
-        self.plan = plan_to_pose(ctx, self.kin, self.q_last, self.position, self.rotation,
-                                 p.duration, table_z=ctx.world.table_height())
-        if self.plan.trajectory is None:
+        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, arm, state, (name,))
+        # Onto a grasp (a descent, or a reach straight to one) the last segment is a line.
+        onto = self.grasp is not None and float(np.linalg.norm(p.offset)) <= ONTO_OBJECT
+        self.plan = plan_reach(ctx, self.kin, self.q_last, self.position, self.rotation,
+                               p.duration, table_z=ctx.world.table_height(), onto_object=onto,
+                               obstacles=obstacles, spheres=spheres)
+        if self.plan.motion is None:
             self.error = f"{ctx.path}: reach '{name}': {self.plan.message}"
             return
-        self.motion = JointMotion(arm, self.plan.trajectory, ctx.control_dt,
-                                  self.kin.lower, self.kin.upper)
+        self.motion = self.plan.motion
 
     def step(self, state: RobotState) -> RobotCommand | Done:
         arm = self.ctx.arm
@@ -216,8 +227,8 @@ class Reach(Skill):
         out: dict[str, Any] = {}
         if np.isfinite(self.final_error):
             out["tip_error"] = self.final_error
-        if self.plan is not None and self.plan.trajectory is not None:
-            out["planned_duration"] = self.plan.trajectory.duration
+        if self.plan is not None and self.plan.motion is not None:
+            out["planned_duration"] = self.plan.duration
             out["lengthened"] = 1.0 if self.plan.lengthened else 0.0
             out["bounce"] = 1.0 if self.plan.bounced else 0.0
         return out
