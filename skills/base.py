@@ -33,6 +33,7 @@ import numpy as np
 from forethought.architecture.interfaces import (
     TIMED_OUT,
     EmbodimentSpec,
+    ObjectObservation,
     Params,
     RobotCommand,
     RobotInterface,
@@ -82,6 +83,10 @@ class Skill:
     """
 
     spec: ClassVar[SkillSpec]
+    #: A skill that watches objects while it runs (release waits for the object to come to
+    #: rest) sets this; the runner then calls :meth:`see` with the robot's
+    #: ``observe_objects()`` before every ``step`` (vision, noisy on the robot).
+    watches_objects: ClassVar[bool] = False
 
     def __init__(self, params: Mapping[str, Any], ctx: SkillContext) -> None:
         try:
@@ -95,6 +100,9 @@ class Skill:
 
     def step(self, state: RobotState) -> RobotCommand | Done:
         raise NotImplementedError
+
+    def see(self, objects: Mapping[str, ObjectObservation]) -> None:
+        """Called before every ``step`` with what vision sees, when :attr:`watches_objects`."""
 
     def on_halt(self) -> RobotCommand | None:
         """Called when the framework stops the skill early; may return a last command."""
@@ -134,6 +142,8 @@ class SkillRunner:
             self._t0 = self.state.time
             self.skill.on_start(self.state)
         state = self.state
+        if self.skill.watches_objects:
+            self.skill.see(self.robot.observe_objects())
         out = self.skill.step(state)
         if isinstance(out, Done):
             if out.outcome not in self.skill.spec.outcomes:

@@ -135,3 +135,81 @@ def squeeze_for(
                        f"holding {mass:.3g} kg at friction {friction:.3g} needs {needed:.3g} N "
                        f"per finger, more than the gripper's {limit:.3g} N")
     return Squeeze(needed, min(want, limit), limit, True)
+
+
+#: Effective radius (m) of a pad's contact patch for torsional friction, by the shape the
+#: pad touches: a box face gives a flat patch, a cylinder's side a line along its axis
+#: (short across it), a sphere a point (only the rubber's compliance gives it an area).
+PATCH_RADIUS: dict[str, float] = {"box": 0.008, "cylinder": 0.004, "sphere": 0.002}
+
+#: The unit directions the carry's acceleration is assumed to take (world frame): along
+#: each axis both ways; the squeeze must hold the worst of them.
+_DIRECTIONS = np.vstack([np.eye(3), -np.eye(3)])
+
+
+def contact_friction(object_friction: float, finger_friction: float) -> float:
+    """Friction coefficient of a pad on an object: the product of the two declared ones.
+
+    That is how the physics engine (Bullet) combines two bodies' lateral
+    friction; a real robot's embodiment declares ``finger_friction = 1`` and
+    the task the pad-object coefficient as the object's friction.
+    """
+    return float(object_friction) * float(finger_friction)
+
+
+def squeeze_to_carry(
+    mass: float,
+    friction: float,
+    shape: str,
+    closing_axis: ArrayLike,
+    com_offset: ArrayLike,
+    *,
+    carry_acceleration: float,
+    limit: float,
+    safety: float = SAFETY,
+    floor: float = 0.0,
+) -> Squeeze:
+    """The squeeze (N per finger) that holds an object through lift and carry.
+
+    The worst case of :func:`squeeze_for` over an acceleration of magnitude
+    ``carry_acceleration`` (m/s²) along each world axis, both ways (the
+    largest a lift or carry of the shipped skills commands is below 1 m/s²;
+    the default margin in ``haptic_grasp`` is 3 m/s²), with the contact patch
+    of :data:`PATCH_RADIUS` for ``shape``.
+
+    Parameters
+    ----------
+    mass : float
+        Believed mass, kg.
+    friction : float
+        Pad-object friction coefficient (:func:`contact_friction`).
+    shape : str
+        ``box``, ``cylinder`` or ``sphere``: the pad's contact patch.
+    closing_axis : array_like, shape (3,)
+        Direction the fingers close along, world frame.
+    com_offset : array_like, shape (3,)
+        Centre of mass minus grasp point, m, world frame.
+    carry_acceleration : float
+        Largest acceleration of the held object, m/s² (>= 0).
+    limit, safety, floor : float
+        As :func:`squeeze_for` (N, factor, N).
+
+    Returns
+    -------
+    Squeeze
+        The worst direction's squeeze.
+    """
+    if shape not in PATCH_RADIUS:
+        raise ValueError(f"shape: expected one of {sorted(PATCH_RADIUS)}, got {shape!r}")
+    if not (carry_acceleration >= 0.0 and np.isfinite(carry_acceleration)):
+        raise ValueError(f"carry_acceleration: expected a finite number >= 0 m/s², "
+                         f"got {carry_acceleration!r}")
+    worst: Squeeze | None = None
+    for u in _DIRECTIONS:
+        s = squeeze_for(mass, friction, closing_axis, com_offset=com_offset,
+                        acceleration=carry_acceleration * u, patch_radius=PATCH_RADIUS[shape],
+                        limit=limit, safety=safety, floor=floor)
+        if worst is None or s.needed > worst.needed:
+            worst = s
+    assert worst is not None
+    return worst

@@ -32,8 +32,10 @@ CONTRACT = {
     "haptic_grasp": (("success", "failure"), {"arms>=1", "gripper:parallel", "tactile"}, {
         "object": ("object", "", REQUIRED, None), "force": ("float", "N", 20.0, 0.0),
         "speed": ("float", "m/s", 0.05, None), "contact_force": ("float", "N", 1.0, None),
+        "safety": ("float", "", 2.0, 1.0), "carry_acceleration": ("float", "m/s^2", 3.0, 0.0),
         "hand": ("hand", "", "primary", None)}, {
-        "grasp_width": ("width", "m"), "grip_force": ("tactile", "N")}),
+        "grasp_width": ("width", "m"), "grip_force": ("tactile", "N"),
+        "squeeze": ("recorded", "N"), "squeeze_needed": ("recorded", "N")}),
     "lift": (("success", "failure"), {"arms>=1"}, {
         "object": ("object", "", REQUIRED, None), "height": ("float", "m", 0.15, None),
         "duration": ("float", "s", 1.5, None), "hand": ("hand", "", "primary", None)}, {

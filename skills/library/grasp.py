@@ -1,21 +1,46 @@
-"""haptic_grasp: close the gripper until the tactile sensors feel the object (seed 003 §3.4.1).
+"""haptic_grasp: close on the object until the fingers feel it, then squeeze what it needs.
 
 Seed 003 §3.4.1's test sequence for the simulated gripper: "The fingers start
 closing while the gripper sensor is being read. When the readings indicate
-that the fingers have closed around the object, they stop closing." Here:
+that the fingers have closed around the object, they stop closing." Here the
+grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`):
 
-1. close toward ``min_width`` at ``speed`` with a small force (5 N, at least
-   twice ``contact_force``), reading width and tactile sensors each period;
-2. when every tactile finger reads more than ``contact_force``: record the
-   width (signal ``grasp_width``), then command the grip force ``force`` and
-   hold it 0.3 s so it settles -> ``success``; signal ``grip_force`` is the
-   mean tactile reading at the end;
-3. if the width falls below ``min_width + 2 mm`` without contact on every
-   finger -> ``failure`` ("closed on nothing"); no contact within the
-   closing time plus 2 s -> ``failure``.
+0. **Squeeze from the belief** (on start). The believed mass and friction of
+   ``object`` (``WorldInterface.object``), the pad-object friction
+   (object friction times the gripper's ``finger_friction``,
+   :func:`~skills.grip_force.contact_friction`), the closing axis (the tip
+   frame's y axis), the centre of mass's offset from the grasp point (the
+   torque the pads must resist) and the pad's contact patch for the object's
+   shape give the friction-cone minimum per finger for an acceleration of
+   ``carry_acceleration`` in any direction (seed 001 eq. 20,
+   :func:`~skills.grip_force.squeeze_to_carry`). The squeeze is ``safety``
+   times that, at least ``force``, at most the gripper's ``max_force``. When
+   even the limit is below the minimum the skill fails at once, naming the
+   numbers: a predicted failure, before anything moves.
+1. **Close** toward the closed width at ``speed`` with a gentle closing force
+   (5 N, at least twice ``contact_force``) until a tactile finger reads more
+   than ``contact_force``.
+2. **Squeeze**: command the squeeze. With one finger touching, the coupled
+   fingers push the object toward the middle until the other touches too
+   (a heavy object off-centre no longer fails for want of contact on both
+   fingers at 5 N); ``grasp_width`` is the width when every finger first felt
+   contact. Then the squeeze is **regulated on the tactile readings**: while
+   the mean reading is off the squeeze by more than the sensor floor (0.5 N)
+   the command is corrected by half the difference (within half the squeeze
+   and the limit). ``success`` after 0.3 s with every finger above half the
+   squeeze.
+3. ``failure``: the width falls below the closed width + 2 mm with no contact
+   ("closed on nothing"); no contact within the closing time plus 2 s; one
+   finger only for 1 s of squeezing (the object does not come to the middle:
+   blocked, or far heavier than believed); contact lost while squeezing.
 
-(The seed's last step, opening again, is the ``release`` skill.) The arm
-gets no command: it holds where it is.
+Signals: ``grasp_width`` (m), ``grip_force`` (mean tactile reading at the end,
+N), ``squeeze`` (the commanded squeeze, N per finger) and ``squeeze_needed``
+(the friction-cone minimum, N per finger; both recorded).
+
+The parameter ``force`` keeps its shipped name (task format v1): it is the
+least squeeze, which the object's need raises. The seed's last step, opening
+again, is the ``release`` skill. The arm gets no command: it holds where it is.
 """
 
 from __future__ import annotations
@@ -33,37 +58,55 @@ from forethought.architecture.interfaces import (
     SkillSpec,
 )
 from forethought.skills.base import Done, Skill
-from forethought.skills.context import gripper_of
+from forethought.skills.context import arm_kinematics, gripper_of
+from forethought.skills.grip_force import SAFETY, Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.ports import HAND_PARAM
-from forethought.skills.sensors import tactile
+from forethought.skills.sensors import NO_CONTACT, tactile
 
 #: Finger force (N) while closing, before contact.
 CLOSING_FORCE = 5.0
-#: Time (s) the grip force is held after contact before success.
+#: Time (s) the squeeze is held with every finger in contact before success.
 GRIP_SETTLE = 0.3
 #: Width (m) above min_width below which the fingers have closed on nothing.
 EMPTY_MARGIN = 0.002
+#: Longest time (s) one finger may push the object toward the middle before failure.
+CENTRE_TIME = 1.0
+#: Regulation: corrections start beyond this difference (N) of mean tactile reading and
+#: squeeze, and take REGULATION_GAIN of it per period.
+REGULATION_BAND = 0.5
+REGULATION_GAIN = 0.5
+#: Default largest acceleration (m/s²) of the held object the squeeze must withstand.
+CARRY_ACCELERATION = 3.0
 
 
 class HapticGrasp(Skill):
-    """Close on an object until both tactile fingers feel it, then grip (see module docstring)."""
+    """Close on an object until a finger feels it, then squeeze what it needs (module docstring)."""
 
     spec = SkillSpec(
         name="haptic_grasp",
-        doc="close the gripper until the tactile fingers feel contact, then hold a grip force "
-            "(seed 003 §3.4.1)",
+        doc="close the gripper until the tactile fingers feel contact, then squeeze as hard "
+            "as the object's mass and friction need (seed 003 §3.4.1, seed 001 eq. 20)",
         params=(
             ParamSpec("object", "object", doc="the object between the fingers"),
-            ParamSpec("force", "float", "N", 20.0, "grip force held after contact", minimum=0.0),
+            ParamSpec("force", "float", "N", 20.0, "least squeeze per finger held after "
+                      "contact; raised to what the object needs", minimum=0.0),
             ParamSpec("speed", "float", "m/s", 0.05, "closing speed of the width", minimum=0.0),
             ParamSpec("contact_force", "float", "N", 1.0,
                       "per-finger tactile threshold that means contact", minimum=0.0),
+            ParamSpec("safety", "float", "", SAFETY, "factor on the friction-cone minimum "
+                      "squeeze", minimum=1.0),
+            ParamSpec("carry_acceleration", "float", "m/s^2", CARRY_ACCELERATION,
+                      "largest acceleration of the held object (lift, carry) the squeeze "
+                      "must withstand", minimum=0.0),
             HAND_PARAM,
         ),
         signals=(
             SignalSpec("grasp_width", "width", "m",
                        "gripper width when every tactile finger first felt contact"),
             SignalSpec("grip_force", "tactile", "N", "mean tactile reading at the end"),
+            SignalSpec("squeeze", "recorded", "N", "commanded squeeze per finger"),
+            SignalSpec("squeeze_needed", "recorded", "N",
+                       "friction-cone minimum squeeze per finger for the carry"),
         ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
         timeout=10.0,
@@ -74,56 +117,115 @@ class HapticGrasp(Skill):
         self.gripper = g
         p = self.params
         self.speed: float = min(p.speed, g.max_speed)
-        self.force: float = min(p.force, g.max_force)
         self.contact_force: float = p.contact_force
         self.closing_force = min(max(CLOSING_FORCE, 2.0 * self.contact_force), g.max_force)
         width = state.grippers[self.ctx.arm].width
         self.deadline = state.time + max(width - g.min_width, 0.0) / max(self.speed, 1e-6) + 2.0
+        self.touch_time: float | None = None
         self.contact_width: float | None = None
         self.contact_time = 0.0
         self.last_tactile = tactile(state, self.ctx.arm)
-        self.sent_grip = False
         self.started = False
+        self.error: str | None = None
+        try:
+            self.need = self._squeeze(state)
+        except KeyError as e:
+            self.need = Squeeze(0.0, self.closing_force, g.max_force, True)
+            self.error = f"{self.ctx.path}: haptic_grasp: {e.args[0]}"
+        self.squeeze = self.need.commanded
+        self.command_force = self.squeeze
+        if not self.need.holds:
+            self.error = (f"{self.ctx.path}: haptic_grasp: cannot hold '{p.object}': "
+                          f"{self.need.reason}")
+
+    def _squeeze(self, state: RobotState) -> Squeeze:
+        """The squeeze the believed object needs (step 0 of the module docstring)."""
+        p, g = self.params, self.gripper
+        obj = self.ctx.world.object(p.object)
+        kin = arm_kinematics(self.ctx)
+        tip, r_tip = kin.fk(np.asarray(state.arms[self.ctx.arm].q, dtype=float))
+        return squeeze_to_carry(
+            obj.mass, contact_friction(obj.friction, g.finger_friction), obj.shape,
+            r_tip[:, 1], np.asarray(obj.pose.position, dtype=float) - tip,
+            carry_acceleration=p.carry_acceleration, limit=g.max_force, safety=p.safety,
+            floor=min(p.force, g.max_force))
 
     def _command(self, force: float) -> RobotCommand:
         return RobotCommand(grippers={self.ctx.arm: GripperCommand(
             width=self.gripper.min_width, speed=max(self.speed, 1e-6), force=max(force, 1e-6))})
 
     def step(self, state: RobotState) -> RobotCommand | Done:
+        if self.error is not None:
+            return Done("failure", self.error)
         arm, g = self.ctx.arm, self.gripper
         gs = state.grippers[arm]
         touch = tactile(state, arm)
         self.last_tactile = touch
-        if self.contact_width is None:
-            if len(touch) and bool(np.all(touch > self.contact_force)):
-                self.contact_width = float(gs.width)
-                self.contact_time = state.time
-                self.sent_grip = True
-                return self._command(self.force)
+        if self.touch_time is None:
+            if len(touch) and bool(np.any(touch > self.contact_force)):
+                self.touch_time = state.time
+                return self._squeeze_step(state, touch)
             if self.started and gs.width < g.min_width + EMPTY_MARGIN:
                 return Done("failure", f"{self.ctx.path}: haptic_grasp: closed on nothing "
                                        f"(width {gs.width * 1000:.1f} mm, tactile "
                                        f"{np.round(touch, 2).tolist()} N)")
             if state.time >= self.deadline:
-                return Done("failure", f"{self.ctx.path}: haptic_grasp: no contact on every "
-                                       f"finger by width {gs.width * 1000:.1f} mm (tactile "
+                return Done("failure", f"{self.ctx.path}: haptic_grasp: no contact by width "
+                                       f"{gs.width * 1000:.1f} mm (tactile "
                                        f"{np.round(touch, 2).tolist()} N)")
             self.started = True
             return self._command(self.closing_force)
-        # Gripping: hold the force and let it settle; contact must persist.
-        if not bool(np.all(touch > min(self.contact_force, 0.5 * self.force))):
+        return self._squeeze_step(state, touch)
+
+    def _squeeze_step(self, state: RobotState, touch: np.ndarray) -> RobotCommand | Done:
+        """Squeeze: bring the object to the middle, regulate on the tactile readings."""
+        gs = state.grippers[self.ctx.arm]
+        assert self.touch_time is not None
+        if self.contact_width is None:
+            if bool(np.all(touch > self.contact_force)):
+                self.contact_width = float(gs.width)
+                self.contact_time = state.time
+            elif state.time - self.touch_time >= CENTRE_TIME - 1e-9:
+                return Done("failure", f"{self.ctx.path}: haptic_grasp: only one finger "
+                                       f"touches after squeezing {CENTRE_TIME:.1f} s at "
+                                       f"{self.command_force:.1f} N (tactile "
+                                       f"{np.round(touch, 2).tolist()} N, width "
+                                       f"{gs.width * 1000:.1f} mm): the object does not come "
+                                       f"to the middle (blocked, or heavier than believed)")
+            elif gs.width < self.gripper.min_width + EMPTY_MARGIN:
+                return Done("failure", f"{self.ctx.path}: haptic_grasp: closed on nothing "
+                                       f"(width {gs.width * 1000:.1f} mm)")
+            return self._command(self.command_force)
+        hold = max(min(self.contact_force, 0.5 * self.squeeze), NO_CONTACT)
+        if not bool(np.all(touch > hold)):
             return Done("failure", f"{self.ctx.path}: haptic_grasp: lost contact while "
-                                   f"tightening the grip (tactile {np.round(touch, 2).tolist()} N)")
-        if state.time - self.contact_time >= GRIP_SETTLE - 1e-9:
-            return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm")
-        return self._command(self.force)
+                                   f"squeezing (tactile {np.round(touch, 2).tolist()} N)")
+        self._regulate(touch)
+        if (state.time - self.contact_time >= GRIP_SETTLE - 1e-9
+                and bool(np.all(touch > 0.5 * self.squeeze))):
+            return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm, "
+                                   f"squeeze {self.squeeze:.1f} N per finger (needs "
+                                   f"{self.need.needed:.2f} N)")
+        if state.time - self.contact_time >= GRIP_SETTLE + CENTRE_TIME:
+            return Done("failure", f"{self.ctx.path}: haptic_grasp: the squeeze does not "
+                                   f"reach {0.5 * self.squeeze:.1f} N on every finger "
+                                   f"(tactile {np.round(touch, 2).tolist()} N)")
+        return self._command(self.command_force)
+
+    def _regulate(self, touch: np.ndarray) -> None:
+        """Correct the force command so the mean tactile reading follows the squeeze."""
+        error = self.squeeze - float(np.mean(touch))
+        if abs(error) > REGULATION_BAND:
+            self.command_force = float(np.clip(self.command_force + REGULATION_GAIN * error,
+                                               0.5 * self.squeeze, self.gripper.max_force))
 
     def on_halt(self) -> RobotCommand | None:
         return None  # keep the fingers' last command: opening could drop a held object
 
     def signals(self) -> dict[str, Any]:
         out: dict[str, Any] = {"grip_force": float(np.mean(self.last_tactile))
-                               if len(self.last_tactile) else 0.0}
+                               if len(self.last_tactile) else 0.0,
+                               "squeeze": self.squeeze, "squeeze_needed": self.need.needed}
         if self.contact_width is not None:
             out["grasp_width"] = self.contact_width
         return out

@@ -22,9 +22,16 @@ gripped 0.1 kg cube, 4.8 N on a 0.3 kg one), so "before minus after" comes out
 near 1.7-1.8 m g with a bias that grows with the mass, while the model tare
 gives m g (0.981 N and 2.943 N; tests/test_skills_physics.py).
 
-Fails when any tactile finger reads below 0.5 N for three periods in a row
-(the object slipped or dropped; the message says so), or when the tip ends
-more than 1 cm from the lift height.
+Grip watch (:class:`~skills.sensors.GripWatch`, where tactile fingers exist):
+from a rise of 1 cm on, the wrist weighs the held object; when its weight
+needs more squeeze than is commanded (``safety · W / (2 μ)`` per finger, the
+pad-object friction μ from the belief, seed 001 eq. 20), or the tactile
+reading drops or the width moves (signs of slip), the gripper re-squeezes.
+Fails with a message that says slip when a finger loses contact for three
+periods in a row (the object slipped out), when the signs persist at the
+gripper's force limit, or when the weight needs more than the limit; the
+``load`` signal is then the weight the wrist felt last (what was held).
+Fails too when the tip ends more than 1 cm from the lift height.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import numpy as np
 
 from forethought.architecture.interfaces import ParamSpec, RobotState, SignalSpec, SkillSpec
 from forethought.architecture.interfaces.geometry import GRAVITY
+from forethought.skills.grip_force import contact_friction
 from forethought.skills.library.vertical import VerticalMove
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 
@@ -72,10 +80,21 @@ class Lift(VerticalMove):
         # Watch the grip only where tactile fingers exist.
         grippers = state.grippers
         self.watch_grip = self.ctx.arm in grippers and bool(grippers[self.ctx.arm].tactile)
+        if self.watch_grip:
+            try:
+                held = self.ctx.world.object(self.params.object)
+            except KeyError:
+                self.grip_friction = None  # watch tactile and width only
+            else:
+                self.grip_friction = contact_friction(
+                    held.friction, self.ctx.embodiment.gripper_of(self.ctx.arm).finger_friction)
         self._start(state, self.params.height, self.params.duration)
 
     def signals(self) -> dict[str, Any]:
         out = super().signals()
+        if self.slipped and self.grip is not None:
+            out["load"] = self.grip.held_weight
+            return out
         window = [f for t, f in self.fz_post if t >= POST_HOLD - LOAD_WINDOW - 1e-9]
         if window:
             out["load"] = float(-np.mean(window) - self.kin.wrist_mass * GRAVITY)

@@ -52,7 +52,7 @@ from forethought.skills.kinematics import tip_error
 from forethought.skills.planning import MotionPlan, plan_to_pose
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 from forethought.skills.posture import grasp_rotation
-from forethought.skills.sensors import wrist_force
+from forethought.skills.sensors import GripWatch, watch_held, wrist_force
 
 #: Longest time (s) the final posture is held waiting for the tip to settle.
 SETTLE_TIME = 0.5
@@ -99,6 +99,8 @@ class Reach(Skill):
         self.kin = arm_kinematics(ctx)
         self.q_last = np.asarray(state.arms[arm].q, dtype=float).copy()
         self.f0 = wrist_force(state, arm)
+        # Carrying (every tactile finger holds something): watch the grip for slip.
+        self.grip: GripWatch | None = watch_held(state, arm, ctx.embodiment)
         p = self.params
         self.guarded: bool = p.guarded
         self.contact_force: float = p.contact_force
@@ -126,6 +128,15 @@ class Reach(Skill):
                                   self.kin.lower, self.kin.upper)
 
     def step(self, state: RobotState) -> RobotCommand | Done:
+        if self.grip is None:
+            return self._step(state)
+        verdict = self.grip.check(state)  # a slip while carrying (skills.sensors.GripWatch)
+        if verdict.failure is not None:
+            self.q_last = np.asarray(state.arms[self.ctx.arm].q, dtype=float).copy()
+            return Done("failure", f"{self.ctx.path}: reach: {verdict.failure}")
+        return self.grip.apply(self._step(state), verdict)
+
+    def _step(self, state: RobotState) -> RobotCommand | Done:
         arm = self.ctx.arm
         q = np.asarray(state.arms[arm].q, dtype=float)
         self.q_last = q.copy()

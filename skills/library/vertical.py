@@ -12,7 +12,7 @@ from forethought.skills.commanders import CartesianLine, hold
 from forethought.skills.context import arm_kinematics
 from forethought.skills.kinematics import tip_error
 from forethought.skills.planning import max_step
-from forethought.skills.sensors import NO_CONTACT, tactile, wrist_force
+from forethought.skills.sensors import GripWatch, wrist_force
 
 #: Consecutive periods a finger must read no contact before a held object counts as lost.
 LOST_PERIODS = 3
@@ -20,19 +20,28 @@ LOST_PERIODS = 3
 END_TOLERANCE = 0.01
 #: Longest settle (s) after a vertical move without a post hold.
 VERTICAL_SETTLE = 0.5
+#: Rise (m) of the tip after which a held object hangs from the fingers (the wrist weighs it).
+WEIGH_RISE = 0.01
 
 
 class VerticalMove(Skill):
     """A straight vertical tip move with optional still holds before and after (lift, retreat).
 
     Subclasses set ``spec``, ``pre_hold``/``post_hold`` (s) and ``watch_grip``
-    and call :meth:`_start` from ``on_start``. While ``watch_grip``, any tactile
-    finger below :data:`NO_CONTACT` for :data:`LOST_PERIODS` periods fails.
+    and call :meth:`_start` from ``on_start``. While ``watch_grip``, a
+    :class:`~skills.sensors.GripWatch` watches the grip for slip and
+    re-squeezes; from a rise of :data:`WEIGH_RISE` on it also weighs the held
+    object when ``grip_friction`` (the pad-object friction) is set. A slip it
+    cannot stop (contact lost on a finger for :data:`LOST_PERIODS` periods, a
+    sign of slip at the gripper's limit, a weight beyond it) fails with a
+    message that says slip.
     """
 
     pre_hold = 0.0
     post_hold = 0.0
     watch_grip = False
+    grip_friction: float | None = None
+    safety = 2.0
 
     def _start(self, state: RobotState, rise: float, duration: float) -> None:
         arm = self.ctx.arm
@@ -46,25 +55,36 @@ class VerticalMove(Skill):
         self.phase_start = state.time
         self.k = 0
         self.fz_post: list[tuple[float, float]] = []
-        self.lost = 0
         self.final_error = float("nan")
-
-    def _grip_lost(self, state: RobotState) -> bool:
-        if not self.watch_grip:
-            return False
-        touch = tactile(state, self.ctx.arm)
-        self.lost = self.lost + 1 if bool(np.any(touch < NO_CONTACT)) else 0
-        return self.lost >= LOST_PERIODS
+        self.z0 = float(p0[2])
+        self.slipped = False
+        self.grip: GripWatch | None = None
+        if self.watch_grip:
+            self.grip = GripWatch(arm, self.ctx.embodiment.gripper_of(arm), state,
+                                  friction=self.grip_friction, hand_mass=self.kin.wrist_mass,
+                                  safety=self.safety)
 
     def step(self, state: RobotState) -> RobotCommand | Done:
+        if self.grip is None:
+            return self._step(state)
+        tip, _ = self.kin.fk(np.asarray(state.arms[self.ctx.arm].q, dtype=float))
+        self.grip.weigh = float(tip[2]) - self.z0 >= WEIGH_RISE
+        verdict = self.grip.check(state, LOST_PERIODS)
+        if verdict.failure is not None:
+            self.slipped = True
+            self.q_last = np.asarray(state.arms[self.ctx.arm].q, dtype=float).copy()
+            return Done("failure", f"{self.ctx.path}: {self.spec.name}: {verdict.failure}")
+        return self.grip.apply(self._step(state), verdict)
+
+    def notes(self) -> str:
+        """What the grip watch did (re-squeezes), for the success message."""
+        return "; ".join(self.grip.resqueezes) if self.grip is not None else ""
+
+    def _step(self, state: RobotState) -> RobotCommand | Done:
         arm = self.ctx.arm
         q = np.asarray(state.arms[arm].q, dtype=float)
         self.q_last = q.copy()
         fz = float(wrist_force(state, arm)[2])
-        if self._grip_lost(state):
-            touch = np.round(tactile(state, arm), 2).tolist()
-            return Done("failure", f"{self.ctx.path}: {self.spec.name}: tactile contact lost "
-                                   f"(tactile {touch} N): the object slipped or dropped")
         t = state.time - self.phase_start
         if self.phase == "pre":
             if t >= self.pre_hold - 1e-9:
@@ -89,7 +109,7 @@ class VerticalMove(Skill):
             return Done("failure", f"{self.ctx.path}: {self.spec.name}: tip ended "
                                    f"{self.final_error * 1000:.1f} mm from its goal "
                                    f"(tolerance {END_TOLERANCE * 1000:.0f} mm)")
-        return Done("success", "")
+        return Done("success", self.notes())
 
     def on_halt(self) -> RobotCommand | None:
         return hold(self.ctx.arm, self.q_last)
