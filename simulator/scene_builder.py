@@ -32,9 +32,13 @@ from forethought.architecture.interfaces.geometry import GRAVITY
 SOLVER_ITERATIONS = 100
 #: Rolling and spinning friction of objects and fingers, dimensionless: small, so
 #: that a ball does not roll forever and a pinched box resists turning about the
-#: finger normal (the finger value is the URDF's).
+#: finger normal (the finger value is the URDF's). Rolling friction (Bullet's
+#: rolling-resistance lever, m): at 0.0001 a 2.5 cm sphere let go at rest on the table
+#: after a place spun up by itself (angular velocity 0.015 -> 0.5 rad/s in 0.2 s with
+#: only the table touching it) and rolled 12-19 cm; 0.0003 and 0.0005 keep it still
+#: (tests/test_grip_physics.py), within a hard ball's rolling resistance on a table.
 OBJECT_SPINNING_FRICTION = 0.001
-OBJECT_ROLLING_FRICTION = 0.0001
+OBJECT_ROLLING_FRICTION = 0.0005
 FINGER_SPINNING_FRICTION = 0.1
 #: Half thickness of a marker's visual tile, m; drawn just above the table.
 MARKER_HALF_THICKNESS = 0.0005

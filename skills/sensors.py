@@ -60,11 +60,11 @@ WIDTH_SLIP = 0.002
 #: Consecutive periods a sign must last before it counts (filters sensor noise).
 SIGN_PERIODS = 2
 #: Each re-squeeze raises the squeeze by at least this factor (capped at the gripper's limit).
-RESQUEEZE_FACTOR = 1.5
+RESQUEEZE_FACTOR = 2.0
 #: Periods after a re-squeeze before the signs are watched again (the grip settles).
-RESQUEEZE_SETTLE = 6
+RESQUEEZE_SETTLE = 2
 #: Periods of the wrist's held-weight estimate averaged before it is trusted.
-WEIGHT_WINDOW = 6
+WEIGHT_WINDOW = 2
 #: Closing speed (m/s) of the width when re-squeezing.
 SQUEEZE_SPEED = 0.05
 
@@ -181,8 +181,10 @@ class GripWatch:
                                            f"{self.gripper.max_force:.0f} N")
             need = self.safety * bare
             if need > self.squeeze + NO_CONTACT and self.squeeze < self.gripper.max_force:
+                # A slipping object weighs only what the friction carries: raise by at least
+                # RESQUEEZE_FACTOR, so that a weight held at the cone's edge keeps climbing.
                 return GripVerdict(command=self._resqueeze(
-                    need, f"the wrist weighs {w:.2f} N held"))
+                    max(need, RESQUEEZE_FACTOR * self.squeeze), f"the wrist weighs {w:.2f} N held"))
         mean = float(np.mean(touch)) if touch.size else 0.0
         dropped = mean < (1.0 - TACTILE_DROP) * self.ref_tactile
         moved = abs(float(gs.width) - self.ref_width) > WIDTH_SLIP

@@ -47,7 +47,11 @@ CONTRACT = {
         "touchdown_height": ("recorded", "m"), "touchdown_force": ("recorded", "N")}),
     "release": (("success", "failure"), {"gripper:parallel"}, {
         "width": ("float", "m", 0.08, None), "speed": ("float", "m/s", 0.1, None),
-        "hand": ("hand", "", "primary", None)}, {"final_width": ("recorded", "m")}),
+        "object": ("object", "", "", None), "settle_speed": ("float", "m/s", 0.01, 0.0),
+        "settle_time": ("float", "s", 2.0, 0.0), "roll_tolerance": ("float", "m", 0.02, 0.0),
+        "hand": ("hand", "", "primary", None)}, {
+        "final_width": ("recorded", "m"), "rest_position": ("position", "m"),
+        "roll": ("recorded", "m")}),
     "retreat": (("success", "failure"), {"arms>=1"}, {
         "distance": ("float", "m", 0.12, None), "duration": ("float", "s", 1.5, None),
         "hand": ("hand", "", "primary", None)}, {"tip_error": ("tip", "m")}),
@@ -285,7 +289,8 @@ def test_lift_fails_when_the_object_slips(emb, kin, world):
     robot_t0 = robot.read_state().time
     res = run_skill(make(emb, kin, world, "lift", object="cube"), robot, on_step=drop)
     assert res.outcome == "failure"
-    assert "tactile contact lost" in res.message and "slipped or dropped" in res.message
+    assert "slip: the object slipped out of the grip" in res.message, res.message
+    assert "tactile [0.0, 0.0] N" in res.message
 
 
 # --------------------------------------------------------------------------- place

@@ -10,7 +10,8 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    (object friction times the gripper's ``finger_friction``,
    :func:`~skills.grip_force.contact_friction`), the closing axis (the tip
    frame's y axis), the centre of mass's offset from the grasp point (the
-   torque the pads must resist) and the pad's contact patch for the object's
+   torque the pads must resist; taken as zero when the tip is farther from the
+   centre than the object's largest half extent) and the pad's contact patch for the object's
    shape give the friction-cone minimum per finger for an acceleration of
    ``carry_acceleration`` in any direction (seed 001 eq. 20,
    :func:`~skills.grip_force.squeeze_to_carry`). The squeeze is ``safety``
@@ -57,6 +58,7 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
+from forethought.architecture.interfaces.geometry import object_half_extents
 from forethought.skills.base import Done, Skill
 from forethought.skills.context import arm_kinematics, gripper_of
 from forethought.skills.grip_force import SAFETY, Squeeze, contact_friction, squeeze_to_carry
@@ -144,9 +146,12 @@ class HapticGrasp(Skill):
         obj = self.ctx.world.object(p.object)
         kin = arm_kinematics(self.ctx)
         tip, r_tip = kin.fk(np.asarray(state.arms[self.ctx.arm].q, dtype=float))
+        offset = np.asarray(obj.pose.position, dtype=float) - tip
+        if np.linalg.norm(offset) > float(np.max(object_half_extents(obj.shape, obj.size))):
+            offset = np.zeros(3)  # the tip is not at the object (yet): as if at its centre
         return squeeze_to_carry(
             obj.mass, contact_friction(obj.friction, g.finger_friction), obj.shape,
-            r_tip[:, 1], np.asarray(obj.pose.position, dtype=float) - tip,
+            r_tip[:, 1], offset,
             carry_acceleration=p.carry_acceleration, limit=g.max_force, safety=p.safety,
             floor=min(p.force, g.max_force))
 

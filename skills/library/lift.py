@@ -23,7 +23,7 @@ near 1.7-1.8 m g with a bias that grows with the mass, while the model tare
 gives m g (0.981 N and 2.943 N; tests/test_skills_physics.py).
 
 Grip watch (:class:`~skills.sensors.GripWatch`, where tactile fingers exist):
-from a rise of 1 cm on, the wrist weighs the held object; when its weight
+from a rise of 1 mm on, the wrist weighs the held object; when its weight
 needs more squeeze than is commanded (``safety · W / (2 μ)`` per finger, the
 pad-object friction μ from the belief, seed 001 eq. 20), or the tactile
 reading drops or the width moves (signs of slip), the gripper re-squeezes.

@@ -15,7 +15,9 @@ the released object with the robot's vision (the skill sets
    it was let go. Hold the arm and watch it until it is **at rest**: over the
    last 0.25 s window its mean position moved less than ``settle_speed`` times
    the window (means of a window, so that vision noise does not count as
-   motion); ``failure`` when it is still moving after ``settle_time``;
+   motion); ``failure`` when it is still moving after ``settle_time``, or out
+   of sight then (occluded, or fallen off its support: the message gives how
+   far it had rolled when last seen);
 3. ``rest_position`` is that window's mean (signal, kind ``position``: a roll the
    prediction missed is a surprise); ``roll`` the horizontal distance from where
    it was let go. A roll beyond ``roll_tolerance`` is a ``failure`` that says so;
@@ -160,10 +162,16 @@ class Release(Skill):
         """Watch the object let go until its windowed mean position stops moving."""
         assert self.free_time is not None and self.let_go is not None
         pos = self._position()
-        if pos is None:
-            return Done("failure", f"{self.ctx.path}: release: '{self.name}' went out of sight "
-                                   "after it was let go")
         t = state.time - self.free_time
+        if pos is None:  # out of sight (occluded, or fallen off): wait, as long as settle_time
+            if t < self.params.settle_time:
+                return self.command
+            last = self.track[-1][1] if self.track else self.let_go
+            self.rest = None
+            self.roll = float(np.linalg.norm((last - self.let_go)[:2]))
+            return Done("failure", f"{self.ctx.path}: release: '{self.name}' went out of sight "
+                                   f"after it was let go; it had rolled {self.roll * 1000:.0f} "
+                                   f"mm when last seen")
         self.track.append((t, pos))
         recent = [p for s, p in self.track if s > t - REST_WINDOW + 1e-9]
         before = [p for s, p in self.track if t - 2 * REST_WINDOW + 1e-9 < s <= t - REST_WINDOW]
@@ -173,6 +181,7 @@ class Release(Skill):
                 return self._at_rest(np.mean(recent, axis=0))
             if t >= self.params.settle_time:
                 self.rest = np.mean(recent, axis=0)
+                self._roll()
                 return Done("failure", f"{self.ctx.path}: release: '{self.name}' still moves "
                                        f"{moved / REST_WINDOW * 1000:.0f} mm/s "
                                        f"{self.params.settle_time:.1f} s after it was let go "
@@ -198,5 +207,6 @@ class Release(Skill):
         out: dict[str, Any] = {"final_width": self.final_width}
         if self.rest is not None:
             out["rest_position"] = [float(v) for v in self.rest]
-            out["roll"] = self.roll if self.roll is not None else self._roll()
+        if self.roll is not None:
+            out["roll"] = self.roll
         return out

@@ -21,7 +21,7 @@ END_TOLERANCE = 0.01
 #: Longest settle (s) after a vertical move without a post hold.
 VERTICAL_SETTLE = 0.5
 #: Rise (m) of the tip after which a held object hangs from the fingers (the wrist weighs it).
-WEIGH_RISE = 0.01
+WEIGH_RISE = 0.001
 
 
 class VerticalMove(Skill):
