@@ -47,7 +47,7 @@ CONTRACT = {
         "touchdown_height": ("recorded", "m"), "touchdown_force": ("recorded", "N")}),
     "release": (("success", "failure"), {"gripper:parallel"}, {
         "width": ("float", "m", 0.08, None), "speed": ("float", "m/s", 0.1, None),
-        "object": ("object", "", "", None), "settle_speed": ("float", "m/s", 0.01, 0.0),
+        "object": ("str", "", "", None), "settle_speed": ("float", "m/s", 0.01, 0.0),
         "settle_time": ("float", "s", 2.0, 0.0), "roll_tolerance": ("float", "m", 0.02, 0.0),
         "hand": ("hand", "", "primary", None)}, {
         "final_width": ("recorded", "m"), "rest_position": ("position", "m"),
@@ -351,6 +351,14 @@ def test_release_fails_when_the_fingers_stay_in_contact(emb, kin, world):
     robot.object_width = 0.09  # something wider than the opening stays between the fingers
     res = run_skill(make(emb, kin, world, "release"), robot)
     assert res.outcome == "failure" and "still touching" in res.message
+
+
+def test_release_names_an_unknown_object(emb, kin, world):
+    robot = MockRobot(emb, object_width=0.05)
+    res = run_skill(make(emb, kin, world, "release", object="cub"), robot)
+    assert res.outcome == "failure"
+    assert "unknown object 'cub'" in res.message and "did you mean 'cube'" in res.message
+    assert robot.commands == []  # nothing was opened
 
 
 def test_retreat_moves_straight_up(emb, kin, world):

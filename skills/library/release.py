@@ -43,6 +43,7 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
+from forethought.architecture.interfaces.errors import did_you_mean
 from forethought.skills.base import Done, Skill
 from forethought.skills.context import arm_kinematics, gripper_of
 from forethought.skills.ports import HAND_PARAM
@@ -67,8 +68,8 @@ class Release(Skill):
         params=(
             ParamSpec("width", "float", "m", 0.08, "opening width", minimum=0.0),
             ParamSpec("speed", "float", "m/s", 0.1, "opening speed of the width", minimum=0.0),
-            ParamSpec("object", "object", "", "", "the object let go (default: the one vision "
-                      "sees nearest the tip)"),
+            ParamSpec("object", "str", "", "", "name of the object let go (default: the one "
+                      "vision sees nearest the tip)"),
             ParamSpec("settle_speed", "float", "m/s", 0.01, "the object is at rest below this "
                       "speed", minimum=0.0),
             ParamSpec("settle_time", "float", "s", 2.0, "longest wait for the object to come "
@@ -102,6 +103,12 @@ class Release(Skill):
         self.near = 0.5 * g.max_width + NEAR
         self.tip = self._tip(state)
         self.name: str | None = p.object or None
+        self.error: str | None = None
+        known = self.ctx.world.object_names()
+        if self.name is not None and self.name not in known:
+            self.error = (f"{self.ctx.path}: release: object: unknown object '{self.name}'"
+                          f"{did_you_mean(self.name, known)}; the scene's objects are: "
+                          f"{', '.join(known)}")
         self.seen: Mapping[str, ObjectObservation] = {}
         self.track: list[tuple[float, np.ndarray]] = []
         self.let_go: np.ndarray | None = None
@@ -139,6 +146,8 @@ class Release(Skill):
         return np.asarray(o.pose.position, dtype=float)
 
     def step(self, state: RobotState) -> RobotCommand | Done:
+        if self.error is not None:
+            return Done("failure", self.error)
         gs = state.grippers[self.ctx.arm]
         self.final_width = float(gs.width)
         if self.free_time is not None:
