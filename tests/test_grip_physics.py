@@ -191,14 +191,21 @@ def sphere(xy=(0.1, 0.0), z=0.025):
     return ObjectSpec("obj", "sphere", (0.025,), 0.1, 1.0, Pose((*xy, z)))
 
 
+def can(xy=(0.1, 0.0)):
+    return ObjectSpec("obj", "cylinder", (0.025, 0.08), 0.2, 1.0, Pose((*xy, 0.04)))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "iiwa_wsg50"])
-def test_a_sphere_let_go_on_the_table_stays_where_it_was_put(robot):
+@pytest.mark.parametrize("shape", ["sphere", "can"])
+def test_a_round_object_let_go_on_the_table_stays_where_it_was_put(robot, shape):
+    """Before, a sphere let go at rest on the table spun up and rolled 12-19 cm away."""
     emb = load_embodiment(robot)
-    scene = SceneSpec(objects=(sphere(),), markers=(GOAL,))
+    obj, dz = (sphere(), 0.0) if shape == "sphere" else (can(), 0.02)  # the can above its centre
+    scene = SceneSpec(objects=(obj,), markers=(GOAL,))
     with physics.PhysicsWorld(emb, scene) as world:
         run = runner(emb, scene, world)
-        assert pick(run).outcome == "success"
+        assert pick(run, offset=(0.0, 0.0, dz)).outcome == "success"
         assert run("lift", object="obj").outcome == "success"
         assert run("reach", target="goal", offset=(0.0, 0.0, 0.2)).outcome == "success"
         assert run("place", target="goal", object="obj").outcome == "success"
