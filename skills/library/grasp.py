@@ -21,15 +21,17 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
 1. **Close** toward the closed width at ``speed`` with a gentle closing force
    (5 N, at least twice ``contact_force``) until a tactile finger reads more
    than ``contact_force``.
-2. **Squeeze**: command the squeeze. With one finger touching, the coupled
-   fingers push the object toward the middle until the other touches too
-   (a heavy object off-centre no longer fails for want of contact on both
-   fingers at 5 N); ``grasp_width`` is the width when every finger first felt
+2. **Squeeze**: with one finger touching, the coupled fingers push the object
+   toward the middle until the other touches too, with a force that ramps
+   from the closing force to the squeeze over 0.5 s (a light object slides at
+   the closing force and the arm is not strained; a heavy object off-centre
+   no longer fails for want of contact on both fingers at 5 N); then the
+   squeeze is commanded. ``grasp_width`` is the width when every finger first felt
    contact. Then the squeeze is **regulated on the tactile readings**: while
    the mean reading is off the squeeze by more than the sensor floor (0.5 N)
    the command is corrected by half the difference (within half the squeeze
-   and the limit). ``success`` after 0.3 s with every finger above half the
-   squeeze.
+   and the limit), from 0.1 s after every finger touched (the step settles).
+   ``success`` after 0.3 s with every finger above half the squeeze.
 3. ``failure``: the width falls below the closed width + 2 mm with no contact
    ("closed on nothing"); no contact within the closing time plus 2 s; one
    finger only for 1 s of squeezing (the object does not come to the middle:
@@ -71,12 +73,16 @@ CLOSING_FORCE = 5.0
 GRIP_SETTLE = 0.3
 #: Width (m) above min_width below which the fingers have closed on nothing.
 EMPTY_MARGIN = 0.002
-#: Longest time (s) one finger may push the object toward the middle before failure.
+#: Longest time (s) one finger may push the object toward the middle before failure, and
+#: the time (s) over which that push ramps from the closing force up to the squeeze.
 CENTRE_TIME = 1.0
+CENTRE_RAMP = 0.5
 #: Regulation: corrections start beyond this difference (N) of mean tactile reading and
 #: squeeze, and take REGULATION_GAIN of it per period.
 REGULATION_BAND = 0.5
 REGULATION_GAIN = 0.5
+#: Time (s) after every finger touched before regulating (the squeeze's step settles).
+REGULATION_DELAY = 0.1
 #: Default largest acceleration (m/s²) of the held object the squeeze must withstand.
 CARRY_ACCELERATION = 3.0
 
@@ -200,12 +206,17 @@ class HapticGrasp(Skill):
             elif gs.width < self.gripper.min_width + EMPTY_MARGIN:
                 return Done("failure", f"{self.ctx.path}: haptic_grasp: closed on nothing "
                                        f"(width {gs.width * 1000:.1f} mm)")
-            return self._command(self.command_force)
+            # Push gently first (a light object slides to the middle at the closing force,
+            # and the arm is not strained), harder as time goes (a heavy one needs more).
+            ramp = min((state.time - self.touch_time) / CENTRE_RAMP, 1.0)
+            return self._command(min(self.closing_force, self.command_force)
+                                 + ramp * max(self.command_force - self.closing_force, 0.0))
         hold = max(min(self.contact_force, 0.5 * self.squeeze), NO_CONTACT)
         if not bool(np.all(touch > hold)):
             return Done("failure", f"{self.ctx.path}: haptic_grasp: lost contact while "
                                    f"squeezing (tactile {np.round(touch, 2).tolist()} N)")
-        self._regulate(touch)
+        if state.time - self.contact_time >= REGULATION_DELAY - 1e-9:
+            self._regulate(touch)
         if (state.time - self.contact_time >= GRIP_SETTLE - 1e-9
                 and bool(np.all(touch > 0.5 * self.squeeze))):
             return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm, "
