@@ -33,8 +33,11 @@ CONTRACT = {
     "haptic_grasp": (("success", "failure"), {"arms>=1", "gripper:parallel", "tactile"}, {
         "object": ("object", "", REQUIRED, None), "force": ("float", "N", 20.0, 0.0),
         "speed": ("float", "m/s", 0.05, None), "contact_force": ("float", "N", 1.0, None),
-        "grasp": ("str", "", "auto", None), "hand": ("hand", "", "primary", None)}, {
-        "grasp_width": ("width", "m"), "grip_force": ("tactile", "N")}),
+        "grasp": ("str", "", "auto", None),
+        "safety": ("float", "", 2.0, 1.0), "carry_acceleration": ("float", "m/s^2", 3.0, 0.0),
+        "hand": ("hand", "", "primary", None)}, {
+        "grasp_width": ("width", "m"), "grip_force": ("tactile", "N"),
+        "squeeze": ("recorded", "N"), "squeeze_needed": ("recorded", "N")}),
     "lift": (("success", "failure"), {"arms>=1"}, {
         "object": ("object", "", REQUIRED, None), "height": ("float", "m", 0.15, None),
         "duration": ("float", "s", 1.5, None), "hand": ("hand", "", "primary", None)}, {
@@ -46,7 +49,11 @@ CONTRACT = {
         "touchdown_height": ("recorded", "m"), "touchdown_force": ("recorded", "N")}),
     "release": (("success", "failure"), {"gripper:parallel"}, {
         "width": ("float", "m", 0.08, None), "speed": ("float", "m/s", 0.1, None),
-        "hand": ("hand", "", "primary", None)}, {"final_width": ("recorded", "m")}),
+        "object": ("str", "", "", None), "settle_speed": ("float", "m/s", 0.01, 0.0),
+        "settle_time": ("float", "s", 2.0, 0.0), "roll_tolerance": ("float", "m", 0.02, 0.0),
+        "hand": ("hand", "", "primary", None)}, {
+        "final_width": ("recorded", "m"), "rest_position": ("position", "m"),
+        "roll": ("recorded", "m")}),
     "retreat": (("success", "failure"), {"arms>=1"}, {
         "distance": ("float", "m", 0.12, None), "duration": ("float", "s", 1.5, None),
         "hand": ("hand", "", "primary", None)}, {"tip_error": ("tip", "m")}),
@@ -289,7 +296,8 @@ def test_lift_fails_when_the_object_slips(emb, kin, world):
     robot_t0 = robot.read_state().time
     res = run_skill(make(emb, kin, world, "lift", object="cube"), robot, on_step=drop)
     assert res.outcome == "failure"
-    assert "tactile contact lost" in res.message and "slipped or dropped" in res.message
+    assert "slip: the object slipped out of the grip" in res.message, res.message
+    assert "tactile [0.0, 0.0] N" in res.message
 
 
 # --------------------------------------------------------------------------- place
@@ -350,6 +358,14 @@ def test_release_fails_when_the_fingers_stay_in_contact(emb, kin, world):
     robot.object_width = 0.09  # something wider than the opening stays between the fingers
     res = run_skill(make(emb, kin, world, "release"), robot)
     assert res.outcome == "failure" and "still touching" in res.message
+
+
+def test_release_names_an_unknown_object(emb, kin, world):
+    robot = MockRobot(emb, object_width=0.05)
+    res = run_skill(make(emb, kin, world, "release", object="cub"), robot)
+    assert res.outcome == "failure"
+    assert "unknown object 'cub'" in res.message and "did you mean 'cube'" in res.message
+    assert robot.commands == []  # nothing was opened
 
 
 def test_retreat_moves_straight_up(emb, kin, world):
