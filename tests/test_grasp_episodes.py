@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 import forethought as ft
+from forethought.architecture.interfaces import Surprise
 
 ROOT = Path(__file__).resolve().parent.parent
 PICK_AND_PLACE = ROOT / "statemachines" / "pick_and_place.xml"
@@ -64,30 +65,24 @@ def far_panda(tmp_path: Path) -> Path:
     return path
 
 
-#: Cases with surprises that the other parts of issue 7 address, not grasp planning: the wrist
-#: force at the grasp differs between belief and reality by 5-7 N (the grip force,
-#: deliverable 4); the sphere is knocked in the belief during the joint-space descent
-#: (straight descents and collision-aware paths, deliverables 2-3).
-KNOWN_SURPRISES = {
-    ("can", "panda"): "wrist force at the grasp (grip force, issue 7 part 4)",
-    ("can", "iiwa_wsg50"): "wrist force at the grasp (grip force, issue 7 part 4)",
-    ("post", "iiwa_wsg50"): "wrist force at the grasp (grip force, issue 7 part 4)",
-    ("sphere", "panda"): "sphere knocked in the belief's descent (issue 7 parts 2-3)",
-    ("sphere", "iiwa_wsg50"): "sphere knocked in the belief's descent (issue 7 parts 2-3)",
-}
-#: Cases that fail for reasons outside grasp planning.
-KNOWN_FAILURES = {
-    ("sphere", "panda_far"): "the belief's joint-space descent strikes the sphere and is "
-                             "reported as a tip error (issue 7 parts 2-3)",
-}
+#: Cases whose grasp still differs between belief and reality in the wrist force (and the
+#: tactile readings) by 5-9 N: the squeeze pushes the object, which stands off-centre between
+#: the fingers within the belief's noise, and the arm takes the strain in a way the
+#: prediction does not know. Open in issue 7 (grip force); any other surprise fails the test.
+KNOWN_GRASP_FORCE = "wrist force at the grasp: the squeeze pushes the object (issue 7)"
+KNOWN_SURPRISES = {(name, robot) for name in ("can", "post")
+                   for robot in ("panda", "iiwa_wsg50", "panda_far")}
+
+
+def _grasp_force_only(surprises: list[Surprise]) -> bool:
+    return all(s.state.endswith("grasp") and s.channel.split(":")[0] in ("wrist_force", "tactile")
+               for s in surprises)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "iiwa_wsg50", "panda_far"])
 @pytest.mark.parametrize("name", sorted(OBJECTS))
 def test_pick_and_place_of_an_object_people_have(tmp_path: Path, name: str, robot: str) -> None:
-    if (name, robot) in KNOWN_FAILURES:
-        pytest.xfail(KNOWN_FAILURES[name, robot])
     embodiment: str | Path = far_panda(tmp_path) if robot == "panda_far" else robot
     result = ft.run_episode(task_file(tmp_path, name), embodiment, seed=0)
     failed = [(s.path, s.actual, s.message) for s in result.states if s.actual != "success"]
@@ -97,6 +92,7 @@ def test_pick_and_place_of_an_object_people_have(tmp_path: Path, name: str, robo
     assert all(s.predicted in (None, s.actual) for s in result.states), \
         [(s.path, s.predicted, s.actual) for s in result.states]
     assert not [s for s in result.surprises if s.level >= 2]
-    if result.surprises and (name, robot) in KNOWN_SURPRISES:
-        pytest.xfail(f"{KNOWN_SURPRISES[name, robot]}: {[s.message for s in result.surprises]}")
+    if (result.surprises and (name, robot) in KNOWN_SURPRISES
+            and _grasp_force_only(result.surprises)):
+        pytest.xfail(f"{KNOWN_GRASP_FORCE}: {[s.message for s in result.surprises]}")
     assert not result.surprises, [s.message for s in result.surprises]
