@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from forethought.architecture.bench_grid import far_panda_config
 from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     EmbodimentSpec,
@@ -38,7 +39,6 @@ from forethought.skills.planning import path_hit, plan_to_pose
 from forethought.skills.posture import grasp_rotation, solver_for
 from forethought.world_model import BeliefWorld
 
-EMBODIMENTS = Path(__file__).resolve().parents[1] / "architecture" / "embodiments"
 #: m, the issue's bound on executed clearance from anything the arm should not touch.
 CLEARANCE = 0.01
 #: m, the issue's bound on a straight segment's deviation from its line.
@@ -59,16 +59,7 @@ class TruthWorld(BeliefWorld):
 
 def far_panda(tmp_path: Path) -> EmbodimentSpec:
     """The Panda on a 6 cm pedestal at the far edge of a 1.8 m table, facing -x."""
-    text = (EMBODIMENTS / "panda.toml").read_text()
-    text = text.replace('name = "panda"\ndescription', 'name = "panda_far"\ndescription')
-    text = re.sub(r"^base_position = \[.*?\]", "base_position = [0.75, 0.0, 0.06]", text,
-                  flags=re.M)
-    text = re.sub(r"^base_rpy = \[.*?\]", "base_rpy = [0.0, 0.0, 3.141592653589793]", text,
-                  flags=re.M)
-    text = re.sub(r"^table_size = \[.*?\]", "table_size = [1.8, 1.0, 0.05]", text, flags=re.M)
-    p = tmp_path / "panda_far.toml"
-    p.write_text(text)
-    return load_embodiment(p)
+    return load_embodiment(far_panda_config(tmp_path))
 
 
 def box(name: str, size: tuple[float, float, float], xy: tuple[float, float],

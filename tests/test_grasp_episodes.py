@@ -14,12 +14,12 @@ from the goal, so it must have been carried there in physics.
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import pytest
 
 import forethought as ft
+from forethought.architecture.bench_grid import far_panda_config
 from forethought.architecture.interfaces import Surprise
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,17 +52,7 @@ def task_file(tmp_path: Path, name: str) -> Path:
 
 def far_panda(tmp_path: Path) -> Path:
     """A Panda on a 6 cm pedestal at the far edge of a 1.8 m table, facing -x."""
-    t = PANDA.read_text(encoding="utf-8")
-    subs = [(r'^name = "panda"$', 'name = "panda_far"'),
-            (r"^base_position = \[.*?\]", "base_position = [0.75, 0.0, 0.06]"),
-            (r"^base_rpy = \[.*?\]", "base_rpy = [0.0, 0.0, 3.141592653589793]"),
-            (r"^table_size = \[.*?\]", "table_size = [1.8, 1.0, 0.05]")]
-    for pattern, new in subs:
-        t, n = re.subn(pattern, new, t, count=1, flags=re.M)
-        assert n == 1, f"test setup: {pattern!r} in panda.toml"
-    path = tmp_path / "panda_far.toml"
-    path.write_text(t, encoding="utf-8")
-    return path
+    return far_panda_config(tmp_path)
 
 
 #: Cases whose grasp still differs between belief and reality in the wrist force (and the

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from forethought.architecture.bench_grid import far_panda_config
 from forethought.architecture.cli import main
 from forethought.architecture.compiler import compile_task, reachability_warnings
 from forethought.architecture.embodiment import load_embodiment
@@ -219,18 +220,7 @@ def test_the_choice_is_traced_and_the_episode_acts_with_the_chosen_arm(tmp_path,
 
 def far_panda(tmp_path: Path):
     """A Panda on a 6 cm pedestal at the far edge of a larger table, facing -x."""
-    from forethought.architecture import embodiments
-
-    text = (Path(embodiments.__file__).parent / "panda.toml").read_text()
-    text = text.replace('name = "panda"\n', 'name = "panda_far"\n', 1)
-    text = re.sub(r"^base_position = \[.*?\]", "base_position = [0.75, 0.0, 0.06]", text,
-                  flags=re.M)
-    text = re.sub(r"^base_rpy = \[.*?\]", "base_rpy = [0.0, 0.0, 3.141592653589793]", text,
-                  flags=re.M)
-    text = re.sub(r"^table_size = \[.*?\]", "table_size = [1.8, 1.0, 0.05]", text, flags=re.M)
-    path = tmp_path / "panda_far.toml"
-    path.write_text(text)
-    return load_embodiment(path)
+    return load_embodiment(far_panda_config(tmp_path))
 
 
 def test_a_robot_mounted_the_other_way_round_gets_its_own_reach(tmp_path):
