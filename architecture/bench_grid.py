@@ -1,9 +1,9 @@
 """The object x robot grid of issue 7: pick and place tasks a new user would write.
 
 Each cell is a task (one object of the grid, picked where it stands and put on
-a goal marker, with no robot-specific numbers: the same state machine as the
-shipped ``pick_and_place``, offsets only above the grasp) run on one robot for
-several seeds. Start and goal positions are drawn per robot and seed from the
+a goal marker, with no robot-specific numbers: the shipped ``pick_and_place``
+with its cube swapped for the object, offsets only above the grasp) run on one
+robot for several seeds. Start and goal positions are drawn per robot and seed from the
 robot's reachable table area (a ring in front of its base), with an explicit
 ``numpy.random.Generator``, so the grid is the same every run.
 
@@ -31,6 +31,7 @@ import numpy as np
 from forethought.architecture.api import load_embodiment, load_scenario, load_task, run_episode
 from forethought.architecture.embodiment import EMBODIMENTS_DIR
 from forethought.architecture.interfaces import EmbodimentSpec
+from forethought.statemachines import task_path
 
 
 @dataclass(frozen=True)
@@ -61,67 +62,12 @@ RING_HALF_ANGLE = math.radians(45.0)
 #: Least distance (m) between start and goal.
 MIN_TRAVEL = 0.15
 
-TASK = """<?xml version="1.0" encoding="UTF-8"?>
-<task format="1" name="grid_{name}">
-  <description>Pick the {name} up where it stands and put it on the goal marker.</description>
-  <hands><hand role="primary"/></hands>
-  <scene>
-    <object name="{name}" shape="{shape}" size="{size}" mass="{mass}" friction="1.0"
-            position="{sx:.4f} {sy:.4f} {sz:.4f}"/>
-    <marker name="goal" position="{gx:.4f} {gy:.4f} 0" size="0.08 0.08"/>
-  </scene>
-  <states initial="approach">
-    <state id="approach" skill="reach" hand="primary">
-      <param name="target" value="{name}"/>
-      <param name="offset" value="0 0 0.12"/>
-      <on outcome="success" goto="descend"/>
-      <on outcome="contact" goto="failed"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="descend" skill="reach" hand="primary">
-      <param name="target" value="{name}"/>
-      <on outcome="success" goto="grasp"/>
-      <on outcome="contact" goto="failed"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="grasp" skill="haptic_grasp" hand="primary">
-      <param name="object" value="{name}"/>
-      <on outcome="success" goto="lift"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="lift" skill="lift" hand="primary">
-      <param name="object" value="{name}"/>
-      <on outcome="success" goto="carry"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="carry" skill="reach" hand="primary">
-      <param name="target" value="goal"/>
-      <param name="offset" value="0 0 0.2"/>
-      <on outcome="success" goto="put_down"/>
-      <on outcome="contact" goto="failed"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="put_down" skill="place" hand="primary">
-      <param name="target" value="goal"/>
-      <param name="object" value="{name}"/>
-      <on outcome="success" goto="release"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="release" skill="release" hand="primary">
-      <on outcome="success" goto="retreat"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <state id="retreat" skill="retreat" hand="primary">
-      <on outcome="success" goto="done"/>
-      <on outcome="failure" goto="failed"/>
-    </state>
-    <final id="done" outcome="success"/>
-    <final id="failed" outcome="failure"/>
-  </states>
-  <success><all><at object="{name}" target="goal" tolerance="0.03"/>
-                <not><holding object="{name}" hand="primary"/></not></all></success>
-</task>
-"""
+#: The shipped task whose state machine every cell runs; only its scene changes.
+TEMPLATE = "pick_and_place"
+#: What the cell replaces in the template's text: its cube, the cube's pose, the goal's.
+_CUBE = 'shape="box" size="0.05 0.05 0.05" mass="0.1"'
+_CUBE_AT = 'position="0.1 0.0 0.025"'
+_GOAL_AT = 'position="0.1 0.25 0"'
 
 
 def far_panda_config(folder: Path) -> Path:
@@ -168,12 +114,26 @@ def draw_positions(robot: EmbodimentSpec, rng: np.random.Generator,
 
 
 def write_task(obj: GridObject, start: np.ndarray, goal: np.ndarray, folder: Path) -> Path:
-    """The grid task for ``obj`` from ``start`` to ``goal`` (xy, m), written into ``folder``."""
-    text = TASK.format(name=obj.name, shape=obj.shape, size=" ".join(f"{s:g}" for s in obj.size),
-                       mass=f"{obj.mass:g}", sx=start[0], sy=start[1], sz=obj.height,
-                       gx=goal[0], gy=goal[1])
+    """The grid task for ``obj`` from ``start`` to ``goal`` (xy, m), written into ``folder``.
+
+    It is the shipped ``pick_and_place`` with the cube swapped for ``obj`` and the
+    cube and goal moved: the same states, parameters and conditions.
+    """
+    text = task_path(TEMPLATE).read_text(encoding="utf-8")
+    size = " ".join(f"{s:g}" for s in obj.size)
+    edits = [
+        (_CUBE, f'shape="{obj.shape}" size="{size}" mass="{obj.mass:g}"'),
+        (_CUBE_AT, f'position="{start[0]:.4f} {start[1]:.4f} {obj.height:.4f}"'),
+        (_GOAL_AT, f'position="{goal[0]:.4f} {goal[1]:.4f} 0"'),
+        ('name="pick_and_place"', f'name="grid_{obj.name}"'),
+    ]
+    for old, new in edits:
+        if text.count(old) != 1:
+            raise RuntimeError(f"{TEMPLATE}.xml no longer has exactly one {old!r}")
+        text = text.replace(old, new)
+    text = text.replace('"cube"', f'"{obj.name}"')
     path = folder / f"grid_{obj.name}.xml"
-    path.write_text(text)
+    path.write_text(text, encoding="utf-8")
     return path
 
 
