@@ -1,0 +1,307 @@
+"""Cooperative bimanual transport: CoSTP control in the dual-task space (seed 004 Fig. 2, eq. 6).
+
+Seed 004 (004_21fd4cf6308f1d5e.txt, §II-B, Fig. 2, eq. 6a-6b) controls two arms
+holding one object with four tasks in strict priority, each in the nullspace of
+those above it (:mod:`skills.task_priority`):
+
+1. **relative pose** (6 rows): hold the hands' relative pose at its value at the
+   start (``x_{r,0}`` of eq. 6b), ``ẋ_r = K_r e_r``;
+2. **absolute pose**: follow the reference ``x_a(t)`` of a minimum-jerk path
+   (:class:`PosePath`, seed 000 eq. 4 through :mod:`skills.motion`), deflected
+   around obstacles (:mod:`skills.deflection`, eq. 15-19), with feed-forward:
+   ``ẋ_a = ẋ_ref + K_a e_a``;
+3. **object tilt** (2 rows, set-based): the object's up axis stays within a cone
+   about the world's up; active once the tilt exceeds ``tilt_on`` and until it is
+   back below ``tilt_off``, then driven to level, ``ẏ = −K_t y``;
+4. **joint limits** (set-based): a row for each joint within ``joint_margin`` of
+   a limit (:func:`skills.task_priority.joint_limit_task`).
+
+Absolute rows. Seed 004's Fig. 2 and eq. 20-21 control the absolute *position*;
+the issue asks for the absolute pose. With all six absolute rows the tilt task
+would be void: its Jacobian is a combination of the absolute angular rows, so
+the projection onto their nullspace removes it entirely. The default here,
+``"position_yaw"``, therefore controls the absolute position and the rotation
+about the world's up (4 rows) at level 2 and leaves the remaining two
+orientation freedoms, the tilt, to level 3 as a set; ``"pose"`` (6 rows, the tilt
+task then only acts where level 2 is singular) and ``"position"`` (3 rows, the
+paper's) are available.
+
+Gains are in 1/s; a discrete controller with period ``dt`` needs ``gain · dt < 1``
+(checked). The joint velocity is finally scaled uniformly into the joints'
+velocity limits (:func:`skills.task_priority.scale_to_limits`), which keeps the
+priorities.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from forethought.skills.deflection import Deflector
+from forethought.skills.dual_task import (
+    CooperativeState,
+    DualArm,
+    tilt,
+    tilt_basis,
+    tilt_jacobian,
+)
+from forethought.skills.motion import cartesian_minimum_jerk, minimum_jerk_shape
+from forethought.skills.task_priority import (
+    Damping,
+    Task,
+    TaskPriority,
+    joint_limit_task,
+    scale_to_limits,
+)
+
+AbsoluteRows = Literal["pose", "position_yaw", "position"]
+
+
+class Reference(NamedTuple):
+    """Absolute-pose reference at one instant: ``p`` (3,) m, ``r`` (3, 3), ``v`` (3,) m/s and
+    ``w`` (3,) rad/s in world axes (what :meth:`PosePath.sample` returns)."""
+
+    p: np.ndarray
+    r: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+
+
+@dataclass(frozen=True)
+class PosePath:
+    """A pose moving on a minimum-jerk path (seed 000 eq. 4, via :mod:`skills.motion`).
+
+    The position follows a straight line; the rotation turns about one fixed axis,
+    ``R(t) = R_0 exp(s(τ) log(R_0ᵀ R_1))``, with the same profile ``s``.
+
+    Attributes
+    ----------
+    p0, p1 : (3,) ndarray, m
+    r0, r1 : (3, 3) ndarray
+    duration : float, s
+    """
+
+    p0: np.ndarray
+    r0: np.ndarray
+    p1: np.ndarray
+    r1: np.ndarray
+    duration: float
+    _w: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not self.duration > 0.0:
+            raise ValueError(f"PosePath.duration: expected > 0 s, got {self.duration}")
+        for name, shape in (("p0", (3,)), ("p1", (3,)), ("r0", (3, 3)), ("r1", (3, 3))):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != shape:
+                raise ValueError(f"PosePath.{name}: expected shape {shape}, got {value.shape}")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "_w", np.asarray(pin.log3(self.r0.T @ self.r1)))
+
+    def sample(self, t: float) -> Reference:
+        """Pose and twist at time ``t`` s (clamped to the path), world axes."""
+        p, v = cartesian_minimum_jerk(self.p0, self.p1, self.duration, t)
+        tau = min(max(t / self.duration, 0.0), 1.0)
+        s, ds, _ = minimum_jerk_shape(tau)
+        r = self.r0 @ np.asarray(pin.exp3(float(s) * self._w))
+        # R(t) = R0 exp(s w): the world angular velocity is R0 w ds/dt (w is its own axis).
+        return Reference(p, r, v, self.r0 @ self._w * (float(ds) / self.duration))
+
+
+@dataclass(frozen=True)
+class CooperativeSettings:
+    """Gains (1/s), activation sets and options of :class:`CooperativeController`.
+
+    Attributes
+    ----------
+    relative_gain, absolute_gain, tilt_gain, joint_limit_gain : float, 1/s
+        Seed 004 §III uses 2 (relative), 0.5 (tilt), 0.25 (joint limits) at 1 kHz
+        with its own error scaling; these defaults are for periods up to 1/30 s.
+    absolute_rows : {"position_yaw", "pose", "position"}
+        See module docstring.
+    tilt_on, tilt_off : float, rad
+        The tilt task enters above ``tilt_on`` and leaves below ``tilt_off``.
+    object_axis, world_up : (3,) ndarray
+        The object's axis (absolute frame) that should point along ``world_up``.
+    joint_margin : float
+        Width of the joint-limit band, as a fraction of each joint's range.
+    joint_limits : bool
+        False leaves level 4 out (for comparisons: what the motion alone does).
+    damping : Damping
+    scheme : {"recursive", "projected"}
+    """
+
+    relative_gain: float = 10.0
+    absolute_gain: float = 5.0
+    tilt_gain: float = 5.0
+    joint_limit_gain: float = 2.0
+    absolute_rows: AbsoluteRows = "position_yaw"
+    tilt_on: float = float(np.radians(0.5))
+    tilt_off: float = float(np.radians(0.2))
+    object_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    world_up: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    joint_margin: float = 0.1
+    joint_limits: bool = True
+    damping: Damping = field(default_factory=Damping)
+    scheme: Literal["recursive", "projected"] = "recursive"
+
+    def __post_init__(self) -> None:
+        if self.absolute_rows not in ("pose", "position_yaw", "position"):
+            raise ValueError(f"absolute_rows: expected 'pose', 'position_yaw' or 'position', "
+                             f"got {self.absolute_rows!r}")
+        if not 0.0 <= self.tilt_off <= self.tilt_on:
+            raise ValueError(f"tilt_off, tilt_on: expected 0 <= tilt_off <= tilt_on, got "
+                             f"{self.tilt_off}, {self.tilt_on}")
+        if not 0.0 <= self.joint_margin < 0.5:
+            raise ValueError(f"joint_margin: expected a fraction in [0, 0.5), got "
+                             f"{self.joint_margin}")
+        for name in ("object_axis", "world_up"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (3,) or not np.isclose(np.linalg.norm(v), 1.0):
+                raise ValueError(f"{name}: expected a unit (3,) vector, got {v}")
+            object.__setattr__(self, name, v)
+
+
+class CooperativeController:
+    """The CoSTP controller of seed 004 Fig. 2 for a :class:`~skills.dual_task.DualArm`.
+
+    Call :meth:`start` at the grasp (it fixes the relative pose to hold), then
+    :meth:`step` once per control period with the reference of that instant
+    (for example ``PosePath.sample(t)``). After each step,
+    ``last_state`` is the :class:`CooperativeState` it used and ``tilt_active``,
+    ``limit_joints``, ``resolved`` (a set task entered during the step, which was
+    then solved again) and ``scale`` tell what the set-based tasks and the velocity
+    scaling did.
+    """
+
+    def __init__(self, dual: DualArm, settings: CooperativeSettings | None = None,
+                 deflector: Deflector | None = None) -> None:
+        self.dual = dual
+        self.settings = settings or CooperativeSettings()
+        self.deflector = deflector
+        self.solver = TaskPriority(dual.n, self.settings.damping, self.settings.scheme)
+        s = self.settings
+        self._margin = s.joint_margin * (dual.upper - dual.lower)
+        self._rows = {"pose": np.arange(6), "position_yaw": np.arange(4),
+                      "position": np.arange(3)}[s.absolute_rows]
+        self._relative: tuple[np.ndarray, np.ndarray] | None = None
+        self._tilt_basis = tilt_basis(s.world_up)
+        self._nominal_prev = np.zeros(3)
+        self._goal_prev = np.zeros(3)
+        self.tilt_active = False
+        self.limit_joints = 0
+        self.resolved = False
+        self.scale = 1.0
+        self.last_state: CooperativeState | None = None
+
+    def start(self, q: np.ndarray, p_start: np.ndarray | None = None) -> None:
+        """Hold the relative pose at joint angles ``q`` (n,) rad from now on.
+
+        ``p_start`` (3,) m is where the absolute reference starts (default: the
+        absolute position at ``q``); the deflection's goal starts there.
+        """
+        state = self.dual.state(np.asarray(q, dtype=float))
+        self._relative = (state.p_r.copy(), state.r_r.copy())
+        p0 = state.p_a if p_start is None else np.asarray(p_start, dtype=float)
+        self._nominal_prev = p0.copy()
+        self._goal_prev = p0.copy()
+        self.tilt_active = False
+        if self.deflector is not None:
+            self.deflector.reset(p0)
+
+    def _check_period(self, dt: float) -> None:
+        s = self.settings
+        top = max(s.relative_gain, s.absolute_gain, s.tilt_gain, s.joint_limit_gain)
+        if not 0.0 < top * dt < 1.0:
+            raise ValueError(f"dt: expected 0 < max gain * dt < 1, got {top} * {dt}")
+
+    def step(self, q: np.ndarray, ref: Reference, dt: float) -> np.ndarray:
+        """Joint velocities (n,) rad/s at joint angles ``q`` (n,) rad toward reference ``ref``.
+
+        ``dt`` (s) is the control period. With a deflector, the reference position
+        is the nominal ``p_n`` of seed 004 eq. 15-19: the controller remembers the
+        last one for the motion direction of eq. 18 and follows the rate-limited goal.
+        """
+        if self._relative is None:
+            raise RuntimeError("CooperativeController.step: call start(q) first")
+        self._check_period(dt)
+        s = self.settings
+        q = np.asarray(q, dtype=float)
+        st = self.dual.state(q)
+        self.last_state = st
+        # 1. relative pose, held at its value at the start (seed 004 eq. 6b).
+        p_r0, r_r0 = self._relative
+        e_r = np.empty(6)
+        np.subtract(p_r0, st.p_r, out=e_r[:3])
+        e_r[3:] = pin.log3(r_r0 @ st.r_r.T)
+        e_r *= s.relative_gain
+        tasks: list[Task] = [(st.j_r, e_r)]
+        # 2. absolute pose along the (deflected) reference.
+        p_n, v_n = ref.p, ref.v
+        if self.deflector is not None:
+            goal = self.deflector.goal(st.p_a, p_n, self._nominal_prev, dt)
+            self._nominal_prev = p_n
+            v_n = (goal - self._goal_prev) / dt
+            self._goal_prev = goal
+            p_n = goal
+        e_w = pin.log3(ref.r @ st.r_a.T)
+        ka = s.absolute_gain
+        if s.absolute_rows == "position_yaw":
+            ja = np.empty((4, self.dual.n))
+            ja[:3] = st.j_a[:3]
+            np.matmul(s.world_up, st.j_a[3:], out=ja[3])
+            xa = np.empty(4)
+            xa[:3] = v_n + ka * (p_n - st.p_a)
+            xa[3] = s.world_up @ (ref.w + ka * e_w)
+        else:
+            xa = np.concatenate([v_n + ka * (p_n - st.p_a), ref.w + ka * e_w])[self._rows]
+            ja = st.j_a[self._rows]
+        tasks.append((ja, xa))
+        # 3. tilt of the object's up axis: a set (cone) with hysteresis.
+        y, angle = tilt(st.r_a, s.object_axis, s.world_up, self._tilt_basis)
+        self.tilt_active = angle > (s.tilt_off if self.tilt_active else s.tilt_on)
+        j_t = tilt_jacobian(st.r_a, s.object_axis, s.world_up, st.j_a[3:], self._tilt_basis)
+        tasks.append((j_t, -s.tilt_gain * y) if self.tilt_active else None)
+        # 4. joint limits: rows only for joints in the band near a limit.
+        margin = self._margin
+        jl = (joint_limit_task(q, self.dual.lower, self.dual.upper, margin, s.joint_limit_gain)
+              if s.joint_limits else None)
+        tasks.append(jl)
+        qdot = self.solver.solve(tasks)
+        # Set-based activation (seed 004 §II-B, conditions (b), (c)): a set task that is
+        # inactive but would leave its set during this step enters the hierarchy, and the
+        # step is solved again: the tilt is driven back toward level, a joint that would
+        # cross into its limit band is held where it is.
+        again = False
+        if not self.tilt_active:
+            y_next = y + (j_t @ qdot) * dt
+            if float(y_next @ y_next) > np.sin(s.tilt_on) ** 2:
+                self.tilt_active = again = True
+                tasks[2] = (j_t, -s.tilt_gain * y)
+        q_next = q + qdot * dt
+        lo, hi = self.dual.lower + margin, self.dual.upper - margin
+        crossing = ((q_next < lo) & (q >= lo)) | ((q_next > hi) & (q <= hi))
+        if s.joint_limits and crossing.any():
+            again = True
+            idx = np.flatnonzero(crossing)
+            rows = np.zeros((idx.size, self.dual.n))
+            rows[np.arange(idx.size), idx] = 1.0
+            tasks[3] = ((rows, np.zeros(idx.size)) if jl is None else
+                        (np.vstack([jl[0], rows]), np.concatenate([jl[1], np.zeros(idx.size)])))
+        if again:
+            qdot = self.solver.solve(tasks)
+        self.resolved = again
+        jl_task = tasks[3]
+        self.limit_joints = 0 if jl_task is None else jl_task[0].shape[0]
+        qdot, self.scale = scale_to_limits(qdot, self.dual.velocity_limits)
+        return qdot
+
+
+def relative_drift(p_r0: np.ndarray, r_r0: np.ndarray, state: CooperativeState
+                   ) -> tuple[float, float]:
+    """Drift from the relative pose ``(p_r0 (3,) m, r_r0 (3, 3))``: translation m, rotation rad."""
+    return (float(np.linalg.norm(state.p_r - p_r0)),
+            float(np.linalg.norm(pin.log3(r_r0.T @ state.r_r))))

@@ -1,0 +1,398 @@
+"""Cooperative dual-task space of two hands: relative and absolute pose and their Jacobians.
+
+Seed 004 (004_21fd4cf6308f1d5e.txt, §II-B) writes the cooperative variables of
+two end effectors with poses ``x_1``, ``x_2`` (unit dual quaternions) as
+
+* eq. 4: relative pose ``x_r = x_2* x_1`` and absolute pose ``x_a = x_2 x_{r/2}``,
+  where ``x_{r/2}`` is half of the rotation angle of ``x_r`` about its axis and
+  half of its translation (footnote 5: ``x_{r/2} = exp(½ log x_r)`` with the
+  dual-quaternion logarithm ``log x = ½(φ n + ε p)``);
+* eq. 5a/5b: their Jacobians from the arms' Jacobians, through Hamilton operators;
+* Table I: the tilt of a body axis ``l_z = r k r*`` against a line ``l``.
+
+**Formulation used here, and why it deviates.** The same variables are written
+with rotation matrices and positions, and the Jacobians map joint velocities to
+*twists* (linear velocity of a point, angular velocity; 6 rows) instead of
+dual-quaternion derivatives (8 rows). The reasons: pinocchio gives geometric
+(twist) Jacobians directly; an 8-row dual-quaternion Jacobian has rank 6 at most,
+so its damped pseudo-inverse and the nullspace projectors of the task hierarchy
+(:mod:`skills.task_priority`) would carry two structurally empty rows and
+depend on how the unit-norm constraint is weighted; and a twist error has units
+(m, rad) that the drift criteria (mm, degrees) use directly. The variables are
+the same: ``tests/test_dual_task.py`` computes eq. 4 in dual-quaternion algebra
+and checks the poses here against it, and checks every Jacobian by finite
+differences. In this form, eq. 4 is
+
+* relative pose: ``R_r = R_2ᵀ R_1``, ``p_r = R_2ᵀ (p_1 − p_2)`` (hand 1 in hand 2's frame);
+* absolute pose: ``p_a = (p_1 + p_2) / 2`` (the translation of ``x_2 x_{r/2}``
+  is ``p_2 + R_2 p_r / 2``, the midpoint) and ``R_a = R_2 exp(½ log R_r)``.
+
+Twists. A hand's twist is ``(v, ω)``: the velocity (m/s) of the hand frame's
+origin and the angular velocity (rad/s), both in world axes (pinocchio's
+``LOCAL_WORLD_ALIGNED``). The relative twist is ``(ṗ_r, ω_r)`` in hand 2's axes,
+with ``Ṙ_r = [ω_r]× R_r``; the absolute twist is ``(ṗ_a, ω_a)`` in world axes.
+
+Grasp offsets. When two hands hold one object from opposite sides, their frames
+face each other and ``R_r`` is a rotation by about π, where ``log R_r`` (and so
+``R_a``) is ill-defined. Seed 004 (§II-C, eq. 7) maps grasps through constant
+transforms; here each hand frame is post-multiplied by a constant offset
+(:func:`grasp_offsets` gives the offsets that make both hand frames coincide
+with the object frame, so that ``R_r ≈ I``, ``p_r ≈ 0`` and the absolute pose
+is the object's pose).
+
+Joint vectors are ``q = [q_1; q_2]`` with each arm's joints ordered as its
+``ArmSpec.joints``; poses are in the world frame of both arms' models.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import pinocchio as pin
+
+#: Largest relative rotation angle (rad) for which the absolute orientation is defined:
+#: at π the axis of ``log R_r`` flips sign, so the halfway rotation jumps.
+MAX_RELATIVE_ANGLE = np.pi - 1e-3
+
+
+class ArmModel(Protocol):
+    """What :class:`DualArm` needs of one arm (``skills.kinematics.ArmKinematics`` has it)."""
+
+    model: pin.Model
+    data: pin.Data
+    tip_id: int
+    perm: np.ndarray
+    n: int
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limits: np.ndarray
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """The (3, 3) cross-product matrix ``[v]×`` of a (3,) vector, so ``[v]× w = v × w``."""
+    x, y, z = v.tolist()  # Python floats: cheaper than nine numpy scalar look-ups
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def offset_frame(
+    p: np.ndarray, r: np.ndarray, jac: np.ndarray, g_p: np.ndarray, g_r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose and Jacobian of a frame fixed to a hand at offset ``(g_p, g_r)`` in the hand's frame.
+
+    Parameters
+    ----------
+    p : (3,) ndarray, m
+        Hand position, world frame.
+    r : (3, 3) ndarray
+        Hand rotation.
+    jac : (6, n) ndarray
+        Hand Jacobian, rows ``(v, ω)`` in world axes at the hand origin (m/rad, rad/rad).
+    g_p : (3,) ndarray, m
+        Offset position in the hand frame.
+    g_r : (3, 3) ndarray
+        Offset rotation in the hand frame.
+
+    Returns
+    -------
+    p', r', jac' : (3,), (3, 3), (6, n) ndarray
+        ``p + r g_p``, ``r g_r`` and the Jacobian at the new origin (``v' = v + ω × r g_p``).
+    """
+    arm = r @ g_p
+    out = jac.copy()
+    out[:3] -= skew(arm) @ jac[3:]
+    return p + arm, r @ g_r, out
+
+
+def grasp_offsets(
+    hands: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    obj: tuple[np.ndarray, np.ndarray],
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Offsets ``(g_p, g_r)`` per hand that map each hand frame onto the object frame.
+
+    ``hands`` are the two hands' ``(position (3,) m, rotation (3, 3))`` in the world
+    and ``obj`` the object's; returns ``T_i⁻¹ T_obj`` for each hand as (position, rotation).
+    """
+    p_o, r_o = np.asarray(obj[0], dtype=float), np.asarray(obj[1], dtype=float)
+    out = []
+    for p, r in hands:
+        r = np.asarray(r, dtype=float)
+        out.append((r.T @ (p_o - np.asarray(p, dtype=float)), r.T @ r_o))
+    return out[0], out[1]
+
+
+def relative_pose(
+    p1: np.ndarray, r1: np.ndarray, p2: np.ndarray, r2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Relative pose ``x_r = x_2* x_1`` (seed 004 eq. 4): hand 1 in hand 2's frame.
+
+    Returns ``p_r = R_2ᵀ (p_1 − p_2)`` (3,) in m and ``R_r = R_2ᵀ R_1`` (3, 3).
+    """
+    return r2.T @ (p1 - p2), r2.T @ r1
+
+
+def absolute_pose(
+    p1: np.ndarray, r1: np.ndarray, p2: np.ndarray, r2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Absolute pose ``x_a = x_2 x_{r/2}`` (seed 004 eq. 4 and footnote 5).
+
+    Returns ``p_a = (p_1 + p_2) / 2`` (3,) in m and ``R_a = R_2 exp(½ log(R_2ᵀ R_1))`` (3, 3).
+    ValueError when the hands' relative rotation is within 1e-3 rad of π (see module
+    docstring: use grasp offsets).
+    """
+    phi = np.asarray(pin.log3(r2.T @ r1))
+    _check_relative_angle(phi)
+    return 0.5 * (p1 + p2), r2 @ np.asarray(pin.exp3(0.5 * phi))
+
+
+def relative_jacobian(
+    p1: np.ndarray, jac1: np.ndarray, p2: np.ndarray, r2: np.ndarray, jac2: np.ndarray
+) -> np.ndarray:
+    """Relative-pose Jacobian (seed 004 eq. 5a), twist form: (6, n1 + n2).
+
+    Rows are ``(ṗ_r, ω_r)`` in hand 2's axes (see module docstring); ``jac1``,
+    ``jac2`` (6, n_i) are the hands' world-axes Jacobians at their origins ``p1``,
+    ``p2`` (m); ``r2`` is hand 2's rotation. With ``d = p_1 − p_2``:
+    ``ṗ_r = R_2ᵀ (v_1 − v_2 + [d]× ω_2)`` and ``ω_r = R_2ᵀ (ω_1 − ω_2)``.
+    """
+    n1 = jac1.shape[1]
+    out = np.empty((6, n1 + jac2.shape[1]))
+    rt = r2.T
+    out[:3, :n1] = rt @ jac1[:3]
+    out[3:, :n1] = rt @ jac1[3:]
+    out[:3, n1:] = rt @ (skew(p1 - p2) @ jac2[3:] - jac2[:3])
+    out[3:, n1:] = -(rt @ jac2[3:])
+    return out
+
+
+def absolute_rotation_map(r1: np.ndarray, r2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Absolute rotation ``R_a`` and the (3, 3) map ``B`` with ``ω_a = ω_2 + B (ω_1 − ω_2)``.
+
+    ``R_a = R_2 R_h`` with ``R_h = exp(φ/2)``, ``φ = log(R_2ᵀ R_1)``; differentiating,
+    ``ω_a = ω_2 + R_a ω_h`` with the body rate ``ω_h = ½ J_exp(φ/2) J_log(R_r) R_1ᵀ (ω_1 − ω_2)``
+    (``J_exp``, ``J_log``: pinocchio's right Jacobians of exp3 and log3), so
+    ``B = ½ R_a J_exp(φ/2) J_log(R_r) R_1ᵀ``. Near ``R_r = I``, ``B ≈ I/2``.
+    """
+    r_r = r2.T @ r1
+    phi = np.asarray(pin.log3(r_r))
+    _check_relative_angle(phi)
+    half = 0.5 * phi
+    r_a = r2 @ np.asarray(pin.exp3(half))
+    b = 0.5 * (r_a @ (np.asarray(pin.Jexp3(half)) @ (np.asarray(pin.Jlog3(r_r)) @ r1.T)))
+    return r_a, b
+
+
+def absolute_jacobian(
+    r1: np.ndarray, jac1: np.ndarray, r2: np.ndarray, jac2: np.ndarray
+) -> np.ndarray:
+    """Absolute-pose Jacobian (seed 004 eq. 5b), twist form: (6, n1 + n2).
+
+    Rows are ``(ṗ_a, ω_a)`` in world axes; ``ṗ_a = (v_1 + v_2)/2`` and
+    ``ω_a = B ω_1 + (I − B) ω_2`` with ``B`` from :func:`absolute_rotation_map`.
+    """
+    _, b = absolute_rotation_map(r1, r2)
+    n1 = jac1.shape[1]
+    out = np.empty((6, n1 + jac2.shape[1]))
+    out[:3, :n1] = 0.5 * jac1[:3]
+    out[:3, n1:] = 0.5 * jac2[:3]
+    out[3:, :n1] = b @ jac1[3:]
+    out[3:, n1:] = (np.eye(3) - b) @ jac2[3:]
+    return out
+
+
+def tilt_basis(up: np.ndarray) -> np.ndarray:
+    """(2, 3): two orthonormal rows perpendicular to the unit vector ``up``."""
+    u = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1)
+    return np.vstack([e1, np.cross(u, e1)])
+
+
+def tilt(r_a: np.ndarray, axis: np.ndarray, up: np.ndarray,
+         basis: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Tilt of an object's axis against a line (seed 004 Table I, "Rel/Abs tilt").
+
+    Parameters
+    ----------
+    r_a : (3, 3) ndarray
+        Object (absolute) rotation.
+    axis : (3,) ndarray
+        Unit axis in the object frame that should point along ``up`` (``k̂`` in seed 004).
+    up : (3,) ndarray
+        Unit line direction ``l`` in the world (usually ``(0, 0, 1)``).
+    basis : (2, 3) ndarray, optional
+        ``tilt_basis(up)``, when the caller has it already.
+
+    Returns
+    -------
+    y : (2,) ndarray
+        Components of ``l_z = R_a axis`` across ``up`` (:func:`tilt_basis` rows); zero when level.
+    angle : float
+        ``φ = arccos(⟨l_z, l⟩)`` in rad.
+    """
+    lz = r_a @ axis
+    e = tilt_basis(up) if basis is None else basis
+    return e @ lz, float(np.arccos(min(max(float(lz @ up), -1.0), 1.0)))
+
+
+def tilt_jacobian(r_a: np.ndarray, axis: np.ndarray, up: np.ndarray,
+                  jac_angular: np.ndarray, basis: np.ndarray | None = None) -> np.ndarray:
+    """(2, n) Jacobian of :func:`tilt`'s ``y``: ``ẏ = E (ω_a × l_z) = −E [l_z]× J_ω q̇``.
+
+    ``jac_angular`` (3, n) is the angular part of the absolute Jacobian. Seed 004's
+    Table I gives the 1-row form ``−2 (l − l_z)ᵀ J``; the two rows here keep full
+    rank at ``l_z = l``, where the 1-row form vanishes.
+    """
+    return -(tilt_basis(up) @ skew(r_a @ axis)) @ jac_angular
+
+
+def _check_relative_angle(phi: np.ndarray) -> None:
+    angle = float(np.linalg.norm(phi))
+    if angle > MAX_RELATIVE_ANGLE:
+        raise ValueError(
+            f"relative rotation of the hands: expected an angle below {MAX_RELATIVE_ANGLE:.4f} "
+            f"rad, got {angle:.4f} rad; the absolute orientation is undefined there: give "
+            f"the hands grasp offsets onto the object frame (dual_task.grasp_offsets)")
+
+
+class CooperativeState:
+    """The two hands and their cooperative variables at one joint vector (see :class:`DualArm`).
+
+    Attributes: hands ``p1, r1, p2, r2`` (offsets applied), relative pose ``p_r, r_r``,
+    absolute pose ``p_a, r_a``, Jacobians ``j_r`` and ``j_a`` (6, n1 + n2) (twist rows as in
+    :func:`relative_jacobian` and :func:`absolute_jacobian`).
+    """
+
+    __slots__ = ("j_a", "j_r", "p1", "p2", "p_a", "p_r", "r1", "r2", "r_a", "r_r")
+
+    def __init__(self, p1: np.ndarray, r1: np.ndarray, p2: np.ndarray, r2: np.ndarray,
+                 p_r: np.ndarray, r_r: np.ndarray, p_a: np.ndarray, r_a: np.ndarray,
+                 j_r: np.ndarray, j_a: np.ndarray) -> None:
+        self.p1, self.r1, self.p2, self.r2 = p1, r1, p2, r2
+        self.p_r, self.r_r, self.p_a, self.r_a = p_r, r_r, p_a, r_a
+        self.j_r, self.j_a = j_r, j_a
+
+
+Offset = tuple[np.ndarray, np.ndarray]
+
+
+class DualArm:
+    """Two arms (two kinematic chains in one world frame) as one cooperative system.
+
+    Parameters
+    ----------
+    arm1, arm2 : ArmModel
+        Usually ``skills.kinematics.ArmKinematics`` of two arms of one embodiment; each
+        model's base pose is already applied, so both hands are in the world frame.
+        Hand 1 and hand 2 are ``x_1`` and ``x_2`` of seed 004 eq. 4.
+    offsets : pair of (g_p (3,) m, g_r (3, 3)), optional
+        Constant frame offsets in each hand's frame (see :func:`grasp_offsets`);
+        identity when omitted.
+    """
+
+    def __init__(self, arm1: ArmModel, arm2: ArmModel,
+                 offsets: tuple[Offset, Offset] | None = None) -> None:
+        self.arms = (arm1, arm2)
+        self.n1, self.n2 = int(arm1.n), int(arm2.n)
+        self.n = self.n1 + self.n2
+        self.lower = np.concatenate([arm1.lower, arm2.lower])
+        self.upper = np.concatenate([arm1.upper, arm2.upper])
+        self.velocity_limits = np.concatenate([arm1.velocity_limits, arm2.velocity_limits])
+        self._qp = [np.zeros(arm1.model.nq), np.zeros(arm2.model.nq)]
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        # Arms whose pinocchio order is the arm's order take q directly (no copy, no permute).
+        self._direct = tuple(bool(a.model.nq == a.n and np.array_equal(a.perm, np.arange(a.n)))
+                             for a in (arm1, arm2))
+        self._k = np.empty((6, self.n))
+        self._shifted: tuple[bool, ...] = (False, False)
+        self._turned: tuple[bool, ...] = (False, False)
+        self.offsets: tuple[Offset, Offset] = ((np.zeros(3), np.eye(3)),
+                                               (np.zeros(3), np.eye(3)))
+        if offsets is not None:
+            self.set_offsets(offsets)
+
+    def set_offsets(self, offsets: tuple[Offset, Offset]) -> None:
+        """Replace the two hands' frame offsets (each (g_p (3,) m, g_r (3, 3)))."""
+        checked = []
+        for i, (g_p, g_r) in enumerate(offsets):
+            g_p, g_r = np.asarray(g_p, dtype=float), np.asarray(g_r, dtype=float)
+            if g_p.shape != (3,) or g_r.shape != (3, 3):
+                raise ValueError(f"offsets[{i}]: expected ((3,), (3, 3)), got "
+                                 f"({g_p.shape}, {g_r.shape})")
+            if not np.allclose(g_r.T @ g_r, np.eye(3), atol=1e-9):
+                raise ValueError(f"offsets[{i}]: rotation is not orthonormal")
+            checked.append((g_p, g_r))
+        self.offsets = (checked[0], checked[1])
+        self._shifted = tuple(bool(g[0].any()) for g in checked)
+        self._turned = tuple(not np.array_equal(g[1], np.eye(3)) for g in checked)
+
+    def split(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``q`` (n1 + n2,) -> (q1 (n1,), q2 (n2,)); ValueError on a wrong shape."""
+        if q.shape != (self.n,):
+            raise ValueError(f"q: expected shape ({self.n},) (arm 1 then arm 2), got {q.shape}")
+        return q[:self.n1], q[self.n1:]
+
+    def hand(self, i: int, q_i: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Hand ``i`` (0 or 1) with its offset: position (3,) m, rotation (3, 3), Jacobian (6, n_i).
+
+        One pinocchio call per arm: ``computeFrameJacobian`` runs the forward pass
+        along the tip's support and updates the tip placement it returns the Jacobian of.
+        The arrays returned are the caller's (copies, not views into pinocchio's data).
+        """
+        arm = self.arms[i]
+        if self._direct[i]:
+            qp = q_i
+        else:
+            qp = self._qp[i]
+            qp[arm.perm] = q_i
+        jac = pin.computeFrameJacobian(arm.model, arm.data, qp, arm.tip_id, self._lwa)
+        if not self._direct[i]:
+            jac = jac[:, arm.perm]
+        m = arm.data.oMf[arm.tip_id]
+        p, r = m.translation.copy(), m.rotation.copy()
+        g_p, g_r = self.offsets[i]
+        if self._shifted[i]:
+            arm_vec = r @ g_p
+            jac[:3] -= skew(arm_vec) @ jac[3:]
+            p += arm_vec
+        if self._turned[i]:
+            r = r @ g_r
+        return p, r, jac
+
+    def state(self, q: np.ndarray) -> CooperativeState:
+        """Hands, relative and absolute pose and their Jacobians at ``q`` (n1 + n2,) rad.
+
+        The same quantities as :func:`relative_pose`, :func:`absolute_pose`,
+        :func:`relative_jacobian` and :func:`absolute_jacobian`, computed together with
+        fewer small-matrix operations (the controller runs this every period).
+        """
+        q = np.asarray(q, dtype=float)
+        q1, q2 = self.split(q)
+        p1, r1, j1 = self.hand(0, q1)
+        p2, r2, j2 = self.hand(1, q2)
+        n1 = self.n1
+        # k = [J1, -J2] with the lever term of hand 2's rotation: R2^T k is the relative Jacobian.
+        k = self._k
+        k[:, :n1] = j1
+        np.negative(j2, out=k[:, n1:])
+        d = p1 - p2
+        x, y, z = d.tolist()
+        k[:3, n1:] += np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ j2[3:]
+        r2t = r2.T
+        j_r = np.empty((6, self.n))
+        np.matmul(r2t, k[:3], out=j_r[:3])
+        np.matmul(r2t, k[3:], out=j_r[3:])
+        r_r = r2t @ r1
+        phi = pin.log3(r_r)
+        if phi @ phi > MAX_RELATIVE_ANGLE * MAX_RELATIVE_ANGLE:
+            _check_relative_angle(phi)
+        half = 0.5 * phi
+        r_a = r2 @ pin.exp3(half)
+        b = (0.5 * r_a) @ (pin.Jexp3(half) @ (pin.Jlog3(r_r) @ r1.T))
+        j_a = np.empty((6, self.n))
+        np.multiply(0.5, j1[:3], out=j_a[:3, :n1])
+        np.multiply(0.5, j2[:3], out=j_a[:3, n1:])
+        np.matmul(b, k[3:], out=j_a[3:])
+        j_a[3:, n1:] += j2[3:]
+        return CooperativeState(p1, r1, p2, r2, r2t @ d, r_r, 0.5 * (p1 + p2), r_a, j_r, j_a)
