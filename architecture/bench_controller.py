@@ -203,6 +203,15 @@ def run(robot_name: str, steps: int, seed: int, dt: float) -> int:
         wm, wp = _percentiles(wall[k])
         cm, cp = _percentiles(cpu[k])
         print(f"{k:<16}{wm:>12.1f}{wp:>10.1f}{cm:>12.1f}{cp:>10.1f}")
+    # Calibration: one small numpy operation (a 3-vector sum) timed the same way; the step
+    # is a few hundred such operations, so this says how loaded the machine was.
+    v = np.ones(3)
+    cal_w: list[int] = []
+    cal_c: list[int] = []
+    for _ in range(2000):
+        _timed(np.add, (v, v), cal_w, cal_c)
+    print(f"{'numpy 3-vec add':<16}{_percentiles(cal_w)[0]:>12.2f}{_percentiles(cal_w)[1]:>10.2f}"
+          f"{_percentiles(cal_c)[0]:>12.2f}{_percentiles(cal_c)[1]:>10.2f}  (calibration)")
     med = _percentiles(wall["step"])[0]
     print(f"step median {med:.1f} us wall: target <= 200 us "
           f"{'met' if med <= 200.0 else 'NOT met'}")
