@@ -41,6 +41,7 @@ from py_trees.common import Status
 from forethought.architecture.compiler import CompiledState, CompiledTask, Traversal
 from forethought.architecture.interfaces import RobotInterface, SkillResult, Surprise
 from forethought.architecture.interfaces.errors import ForethoughtError, RuntimeFault, SkillError
+from forethought.architecture.samples import SAMPLES_EVENT, RecordingRobot
 from forethought.skills import registry
 from forethought.skills.base import Skill, SkillContext, SkillRunner, run_skill
 from forethought.world_model import (
@@ -68,6 +69,7 @@ class EpisodeOptions:
     max_sim_time: float = 240.0  # s of simulated time for the whole episode
     max_state_entries: int = 100
     real_time: bool = False  # pace acting to the wall clock instead of running ahead
+    samples: bool = True  # a 'samples' event per state and phase (architecture.samples)
 
 
 @dataclass
@@ -173,6 +175,7 @@ class Episode:
         self._implementation: str | None = None
         self._pred: Prediction | None = None
         self._runner: SkillRunner | None = None
+        self._recorder: RecordingRobot | None = None  # the acting robot, until its samples go out
         self._result: SkillResult | None = None
         self._skip = False
         self._last_signals: dict[str, Any] = {}
@@ -228,6 +231,15 @@ class Episode:
         except Exception as err:
             raise SkillError.wrap(err, path=cs.path, skill=cs.implementation) from err
 
+    def _samples(self, cs: CompiledState, phase: str, recorder: RecordingRobot | None) -> None:
+        """Write what ``recorder`` kept as the ``samples`` event of ``cs`` (once)."""
+        if recorder is None:
+            return  # samples are off, or already written
+        if phase == "acted":
+            self._recorder = None  # a halt after perceive must not write them twice
+        arm = cs.arm or self._arms[0]
+        self.sink(SAMPLES_EVENT, **recorder.samples(cs.path, phase, [arm]).fields())
+
     # ---------------------------------------------------------------- runtime
 
     def enter(self, path: str, kind: str, cs: CompiledState | None) -> None:
@@ -258,9 +270,17 @@ class Episode:
             return
         t0 = time.perf_counter()
         arm = cs.arm or self._arms[0]
+        recorders: list[RecordingRobot] = []
+
+        def run(robot: RobotInterface) -> SkillResult:
+            if not self.options.samples:
+                return run_skill(skill, robot)
+            recorders.append(RecordingRobot(robot))
+            return run_skill(skill, recorders[-1])
+
         with self._skill_code(cs):
             skill = self._skill(cs)
-            pred = self.belief.predict(lambda robot: run_skill(skill, robot), arms=[arm])
+            pred = self.belief.predict(run, arms=[arm])
         wall = time.perf_counter() - t0
         self.timings["predict"] += wall
         self._pred = pred
@@ -273,10 +293,13 @@ class Episode:
             signals=pred.signals,
             wall_seconds=wall,
         )
+        if recorders:
+            self._samples(cs, "predicted", recorders[-1])
 
     def act_start(self, cs: CompiledState) -> None:
         self._result = None
         self._runner = None
+        self._recorder = None
         pred = self._pred
         self._skip = bool(
             pred is not None
@@ -286,7 +309,9 @@ class Episode:
         )
         if not self._skip:
             with self._skill_code(cs):
-                self._runner = SkillRunner(self._skill(cs), self.robot)
+                self._recorder = RecordingRobot(self.robot) if self.options.samples else None
+                robot = self.robot if self._recorder is None else self._recorder
+                self._runner = SkillRunner(self._skill(cs), robot)
 
     def act_tick(self, cs: CompiledState) -> bool:
         if self._skip:
@@ -308,6 +333,8 @@ class Episode:
         if self._runner is not None and self._runner.result is None:
             with self._skill_code(cs):
                 self._runner.halt()
+            # What the arm did until it was stopped: the record of a halted state too.
+            self._samples(cs, "acted", self._recorder)
 
     def perceive(self, cs: CompiledState) -> str:
         t0 = time.perf_counter()
@@ -333,6 +360,7 @@ class Episode:
                 self.belief.adopt(pred)
             self.sink("outcome", path=cs.path, outcome=result.outcome, skipped=False,
                       message=result.message, duration=result.duration, signals=observed)
+            self._samples(cs, "acted", self._recorder)
             for s in surprises:
                 self.sink("surprise", **s.as_dict())
             for u in update_belief(self.belief, observed, surprises, signals=cs.spec.signals):

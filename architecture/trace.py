@@ -11,6 +11,11 @@ episode_start   ``format`` (trace format), ``task``, ``embodiment``, ``seed``,
                 others (scenario, ...)
 state_enter     the state's path, skill, parameters, ...
 prediction      the predicted outcome and signals
+samples         ``path``, ``phase`` (``predicted`` after the prediction,
+                ``acted`` after the outcome), ``n``, and the time series the
+                skill's control loop read, one row per control period:
+                ``time`` (n,) s, ``q`` {arm: (n, joints)} rad, ``width``
+                {arm: (n,)} m (:mod:`architecture.samples`)
 outcome         the actual outcome and signals
 surprise        :meth:`Surprise.as_dict` fields
 belief_update   what changed in the belief
@@ -63,6 +68,7 @@ EVENT_NAMES: tuple[str, ...] = (
     "episode_start",
     "state_enter",
     "prediction",
+    "samples",
     "outcome",
     "surprise",
     "belief_update",
@@ -74,6 +80,7 @@ EVENT_NAMES: tuple[str, ...] = (
 REQUIRED_FIELDS: Mapping[str, tuple[str, ...]] = {
     "episode_start": ("format", "task", "embodiment", "seed", "versions"),
     "episode_end": ("success", "sim_time", "wall_time"),
+    "samples": ("path", "phase", "time", "q", "width"),
 }
 
 RESERVED_FIELDS = ("event", "seq")
@@ -94,6 +101,8 @@ def to_json(value: Any, where: str = "") -> Any:
     if isinstance(value, float | np.floating):
         return float_to_json(float(value))
     if isinstance(value, np.ndarray):
+        if value.dtype.kind in "biu" or (value.dtype.kind == "f" and np.isfinite(value).all()):
+            return value.tolist()  # plain numbers already: no walk (sample arrays are large)
         return to_json(value.tolist(), where)
     if isinstance(value, Mapping):
         out = {}
