@@ -5,10 +5,18 @@ restructured (issue 6), with the versions pinned in .ci/constraints.txt. Every
 field but the wall-clock ones (and the dependency versions) must be identical.
 A change that means to alter an episode re-records them with
 ``python tests/test_golden_traces.py --record`` and says so in its commit.
+
+A ``samples`` event (the time series of a state's run, several kB each) is
+kept and compared as a digest of each of its arrays, with its path, phase,
+arms and length in the clear: the comparison stays exact (the arrays are
+rounded, architecture/samples.py, so the digest of the same episode is the
+same) while the golden files stay small. Where an episode departs, the
+signals of its prediction and outcome events, kept in full, show how.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -28,10 +36,20 @@ def _parse(stem: str) -> tuple[str, str, str, int]:
     return task, embodiment, scenario, int(seed.removeprefix("seed"))
 
 
+def digest(value: Any) -> str:
+    """A short digest of a JSON value, as its compact text reads."""
+    text = json.dumps(value, separators=(",", ":"), allow_nan=False)
+    return "sha256:" + hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def _comparable(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = strip_wall(events)
     for e in out:
         e.pop("versions", None)
+        if e.get("event") == "samples":
+            e["time"] = digest(e["time"])
+            e["q"] = {arm: digest(v) for arm, v in e["q"].items()}
+            e["width"] = {arm: digest(v) for arm, v in e["width"].items()}
     return out
 
 
