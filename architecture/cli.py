@@ -225,6 +225,37 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return bench(args.task, args.embodiment, args.episodes, args.scenario, args.seed, args.role)
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from forethought.architecture.plot import EPISODE, plot_trace
+
+    data = plot_trace(args.trace, EPISODE if args.all else args.state, args.output,
+                      phase=args.phase, embodiment=args.embodiment)
+    shown = ", ".join(f"{ph} {len(s.time)} samples" for ph, s in data.phases.items())
+    print(f"plot: {data.state} ({shown}) -> {args.output}")
+    return EXIT_OK
+
+
+def plot_parser(sub: Any) -> None:
+    """The ``plot`` subcommand (architecture/plot.py)."""
+    from forethought.architecture.plot import PHASE_CHOICES
+
+    q = sub.add_parser("plot", help="draw a state's hand path, hand speed, joint trajectories "
+                                    "and gripper width from a trace (PNG)")
+    q.add_argument("trace", metavar="TRACE", help="a JSONL trace written by 'forethought run'")
+    which = q.add_mutually_exclusive_group(required=True)
+    which.add_argument("--state", metavar="NAME",
+                       help="a state path as in the trace (pick/grasp; a composite plots its "
+                            "sub-states one after another), or the end of one (grasp)")
+    which.add_argument("--all", action="store_true", help="every state of the episode")
+    q.add_argument("-o", "--output", required=True, metavar="OUT.png",
+                   help="image file to write (.png; .svg and .pdf work too)")
+    q.add_argument("--phase", choices=PHASE_CHOICES, default="both",
+                   help="the prediction, the action, or both overlaid (default)")
+    q.add_argument("--embodiment", help="the embodiment for the hand's forward kinematics "
+                                        "(default: the one the trace names)")
+    q.set_defaults(func=cmd_plot)
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -311,6 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("embodiments", help="list the shipped embodiments and their capabilities")
     e.set_defaults(func=cmd_embodiments)
+    plot_parser(sub)
     return p
 
 
