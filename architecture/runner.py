@@ -246,12 +246,14 @@ def run_episode(
     bus: Any = None,
     on_state: Callable[[StateReport], None] | None = None,
     max_state_entries: int = EpisodeOptions.max_state_entries,
+    samples: bool = True,
 ) -> EpisodeResult:
     """Run one episode of ``loaded`` against ``robot``; write its trace; publish its events.
 
     Events go to the trace file (if any) and, when ``bus`` is given, to
     ``forethought/episode/{episode_id}/events``; the id (task name plus a
-    random suffix) is also in the trace as ``wall_episode``.
+    random suffix) is also in the trace as ``wall_episode``. ``samples=False``
+    leaves out the ``samples`` events (the time series of each state, docs/trace.md).
     """
     from forethought.architecture.bus import keys
     from forethought.skills.kinematics import kinematics_for
@@ -296,7 +298,7 @@ def run_episode(
             kinematics_for(loaded.embodiment),
             sink=sink,
             options=EpisodeOptions(seed=seed, predict=predict, real_time=real_time,
-                                   max_state_entries=max_state_entries),
+                                   max_state_entries=max_state_entries, samples=samples),
             on_state=on_state,
         )
         return episode.run()
