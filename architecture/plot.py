@@ -210,9 +210,11 @@ def draw(data: PlotData, out: str | Path, *, dpi: int = 100) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(15, 8.5), layout="constrained")
+    fig = Figure(figsize=(15, 8.5))
     FigureCanvasAgg(fig)  # Agg, no display; never pyplot's global state
-    grid = fig.add_gridspec(2, 3)
+    # Fixed margins: a constrained layout measures every label and doubles the drawing time.
+    grid = fig.add_gridspec(2, 3, left=0.05, right=0.985, bottom=0.07, top=0.92, wspace=0.22,
+                            hspace=0.3)
     top, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
     speed, width = fig.add_subplot(grid[0, 2]), fig.add_subplot(grid[1, 2])
     joints = fig.add_subplot(grid[1, 0:2])

@@ -220,9 +220,6 @@ def test_plot_writes_a_png_of_every_panel(reaches: tuple[Path, dict[str, np.ndar
     assert out.stat().st_size > 30_000  # five panels of lines, not an empty canvas
     printed = capsys.readouterr().out
     assert "go (predicted 66 samples, acted 66 samples)" in printed, printed
-    alone = tmp_path / "acted.png"
-    assert main(["plot", str(reaches[0]), "--all", "--phase", "acted", "-o", str(alone)]) == 0
-    assert png_size(alone) == (1500, 850)
 
 
 @pytest.mark.parametrize(("args", "message"), [
@@ -304,6 +301,7 @@ def test_a_pick_and_place_over_the_bus_records_and_plots_every_state(
         assert pred.n == act.n, pred.path
         assert np.abs(pred.q["arm"] - act.q["arm"]).max() < 1e-3, pred.path
     out = tmp_path / "all.png"
-    assert main(["plot", str(trace), "--all", "-o", str(out)]) == 0
+    assert main(["plot", str(trace), "--all", "--phase", "acted", "-o", str(out)]) == 0
     assert png_size(out) == (1500, 850)
-    assert f"-> {out}" in capsys.readouterr().out
+    rows = sum(s.n for s in recorded if s.phase == "acted") - (len(actions) - 1)
+    assert f"plot: (episode) (acted {rows} samples) -> {out}" in capsys.readouterr().out
