@@ -30,8 +30,12 @@ from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.simulator import physics
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
-from forethought.skills.collision import arm_spheres, object_obstacle, world_obstacles
-from forethought.skills.context import arm_kinematics
+from forethought.skills.collision import (
+    arm_spheres,
+    object_obstacle,
+    other_arm_obstacles,
+    world_obstacles,
+)
 from forethought.skills.grasp_choice import gripper_geometry
 from forethought.skills.grasp_planner import grasp_candidates
 from forethought.skills.kinematics import kinematics_for
@@ -72,10 +76,11 @@ class Recorder:
     """Runs skills on a world and records, after every control period, tip and clearance."""
 
     def __init__(self, emb: EmbodimentSpec, scene: SceneSpec, world: physics.PhysicsWorld,
-                 watch: tuple[str, ...] = ()) -> None:
+                 watch: tuple[str, ...] = (), arms: tuple[str, ...] = ()) -> None:
         self.emb, self.world = emb, world
         self.belief = TruthWorld(emb, scene, world)
         self.watch = watch
+        self.arms = arms
         self.tips: list[np.ndarray] = []
         self.clearance = np.inf
 
@@ -86,14 +91,17 @@ class Recorder:
         return hook
 
     def min_distance(self, arm: str) -> float:
-        """Closest distance (m) in PyBullet between the arm's robot body and watched objects."""
+        """Closest distance (m) in PyBullet between the arm's robot body and the watched
+        objects and arms (0.1 m, or 0.3 m for an arm, when farther)."""
         client = self.world.client
-        body = self.world._arms[arm].body
+        body = self.world.arm_handles(arm).body
         best = np.inf
         for name in self.watch:
             ob = self.world._object(name).body
             for cp in client.getClosestPoints(body, ob, 0.1):
                 best = min(best, float(cp[8]))
+        for other in self.arms:
+            best = min(best, _arm_gap(self.world, arm, other))
         return best
 
     def run(self, name: str, arm: str = "arm", **params: object):
@@ -211,31 +219,112 @@ def test_a_wall_no_posture_clears_is_refused_naming_the_link_and_the_wall() -> N
     assert "tip error" not in plan.message
 
 
-def test_dual_panda_plans_around_the_other_arm() -> None:
-    """The left arm parked across the middle (joint 1 at +2.57 rad, the issue's seed-2 case)."""
+def _park_left_across(world: physics.PhysicsWorld, emb: EmbodimentSpec) -> np.ndarray:
+    """Park dual_panda's left arm across the middle of the table (hand near (0.18, 0.04))."""
+    left = np.asarray(emb.arm("left").home, dtype=float).copy()
+    left[0] = -1.2
+    left[1], left[3] = 0.6, -1.6
+    world.set_arm_joints("left", left)
+    return left
+
+
+def _arm_gap(world: physics.PhysicsWorld, a: str, b: str) -> float:
+    """Closest distance (m) in PyBullet between the bodies of two arms (0.3 if farther)."""
+    ba, bb = world.arm_handles(a).body, world.arm_handles(b).body
+    return min((float(cp[8]) for cp in world.client.getClosestPoints(ba, bb, 0.3)), default=0.3)
+
+
+def _naive_hit(emb: EmbodimentSpec, belief: TruthWorld, world: physics.PhysicsWorld, arm: str,
+               target: np.ndarray) -> float:
+    """Clearance (m) from the other arm of the table-only plan (the old planner) to ``target``."""
+    kins = kinematics_for(emb)
+    ctx = SkillContext(arm, emb, belief, kins, np.random.default_rng(0))
+    state = world.read_state()
+    old = plan_to_pose(ctx, kins[arm], state.arms[arm].q, target, grasp_rotation(0.0), 2.0,
+                       table_z=0.0)
+    assert old.trajectory is not None, old.message
+    hit = path_hit(arm_spheres(emb, arm), old.trajectory,
+                   other_arm_obstacles(emb, arm, state), 0.0)
+    assert hit is not None
+    return hit.clearance
+
+
+@pytest.mark.parametrize("goal", [(0.0, 0.2, 0.05), (0.3, -0.2, 0.15)])
+def test_dual_panda_plans_around_the_other_arm(goal: tuple[float, float, float]) -> None:
+    """The left arm parked across the middle: the right arm's move is planned around it.
+
+    From above (0.1, -0.25) the right arm goes under the parked left arm to
+    (0.0, 0.2) near the table, or out past its hand to (0.3, -0.2); the
+    table-only plan drives a link into the left arm. Executed in PyBullet, the
+    two arms keep at least 1 cm apart over the whole movement.
+    """
+    emb = load_embodiment("dual_panda")
+    scene = SceneSpec(markers=(MarkerSpec("a", Pose((0.1, -0.25, 0.0))),
+                               MarkerSpec("b", Pose((goal[0], goal[1], 0.0)))))
+    with physics.PhysicsWorld(emb, scene) as world:
+        _park_left_across(world, emb)
+        rec = Recorder(emb, scene, world, arms=("left",))
+        res = rec.run("reach", "right", target="a", offset=(0.0, 0.0, 0.15))
+        assert res.outcome == "success", res.message
+        naive = _naive_hit(emb, rec.belief, world, "right", np.asarray(goal))
+        assert naive < 0.0, f"the table-only plan should hit the left arm (clearance {naive})"
+        rec.clearance = np.inf
+        res = rec.run("reach", "right", target="b", offset=(0.0, 0.0, goal[2]))
+        assert res.outcome == "success", res.message
+        tip = np.asarray(world.tip_pose("right").position)
+        assert np.linalg.norm(tip - np.asarray(goal)) < 0.01
+        assert rec.clearance >= CLEARANCE, \
+            f"the arms came {rec.clearance * 1000:.1f} mm apart ({res.message})"
+    print(f"\ndual_panda to {goal}: naive plan {naive * 1000:.0f} mm, executed gap "
+          f"{rec.clearance * 1000:.0f} mm; {res.message[:160]}")
+
+
+def test_dual_panda_refuses_a_goal_where_the_hand_itself_meets_the_other_arm() -> None:
+    """With the hand top-down at (0.25, 0.2, 0.15) its own spheres overlap the parked left
+    hand: no posture of the right arm helps, and the refusal names the left arm's link."""
     emb = load_embodiment("dual_panda")
     scene = SceneSpec(markers=(MarkerSpec("a", Pose((0.1, -0.25, 0.0))),
                                MarkerSpec("b", Pose((0.25, 0.2, 0.0)))))
     with physics.PhysicsWorld(emb, scene) as world:
-        left = np.asarray(emb.arm("left").home, dtype=float).copy()
-        left[0] = -1.2
-        left[1], left[3] = 0.6, -1.6
-        world.set_arm_joints("left", left)
-        rec = Recorder(emb, scene, world)
+        _park_left_across(world, emb)
+        rec = Recorder(emb, scene, world, arms=("left",))
         assert rec.run("reach", "right", target="a", offset=(0.0, 0.0, 0.15)).outcome \
             == "success"
+        q_before = world.read_state().arms["right"].q.copy()
         res = rec.run("reach", "right", target="b", offset=(0.0, 0.0, 0.15))
-        kin = arm_kinematics(SkillContext("right", emb, rec.belief, kinematics_for(emb),
-                                          np.random.default_rng(0)))
-        assert kin.arm.name == "right"
-        right_body, left_body = world._arms["right"].body, world._arms["left"].body
-        gap = min((cp[8] for cp in world.client.getClosestPoints(right_body, left_body, 0.3)),
-                  default=0.3)
-        if res.outcome == "success":
-            assert gap >= CLEARANCE
-        else:
-            assert "arm 'left' link" in res.message, res.message
-    print(f"\ndual_panda: {res.outcome}: {res.message[:120]}; gap {gap * 1000:.0f} mm")
+        assert res.outcome == "failure"
+        assert re.search(r"gripper would hit: collision: arm link panda_\w+ with arm 'left' "
+                         r"link panda_\w+", res.message), res.message
+        assert "tip error" not in res.message
+        # Refused before moving: the arm stayed where it was.
+        np.testing.assert_allclose(world.read_state().arms["right"].q, q_before, atol=1e-3)
+        assert _arm_gap(world, "right", "left") >= CLEARANCE
+
+
+def test_dual_panda_one_armed_reach_across_the_middle_keeps_clear_of_the_idle_arm() -> None:
+    """The issue's case: the left arm alone reaches across the middle, to a spot 25 cm in front
+    of the right arm's base (-0.05, -0.15), hand top-down at yaw 0, the right arm idle at
+    home. From the left home posture Pa's nearest posture keeps joint 1 turned the other way
+    (+0.47 rad) and folds the arm round, sweeping link 6 into the right arm's link 2; the
+    planner solves Pa again with joint 1 turned toward the target, then descends straight."""
+    emb = load_embodiment("dual_panda")
+    scene = SceneSpec(markers=(MarkerSpec("spot", Pose((-0.05, -0.15, 0.0))),))
+    with physics.PhysicsWorld(emb, scene) as world:
+        rec = Recorder(emb, scene, world, arms=("right",))
+        naive = _naive_hit(emb, rec.belief, world, "left", np.array([-0.05, -0.15, 0.12]))
+        assert naive < 0.0, f"the table-only plan should hit the right arm (clearance {naive})"
+        res = rec.run("reach", "left", target="spot", offset=(0.0, 0.0, 0.12))
+        assert res.outcome == "success", res.message
+        assert "first joint turned toward the target" in res.message
+        assert world.read_state().arms["left"].q[0] < -1.0  # turned toward the right side
+        start = np.asarray(world.tip_pose("left").position)
+        res = rec.run("reach", "left", target="spot", offset=(0.0, 0.0, 0.04))
+        assert res.outcome == "success", res.message
+        goal = np.array([-0.05, -0.15, 0.04])
+        assert deviation(rec.tips, start, goal) <= STRAIGHT
+        assert rec.clearance >= CLEARANCE, f"the arms came {rec.clearance * 1000:.1f} mm apart"
+    print(f"\ndual_panda left across: naive {naive * 1000:.0f} mm, executed gap "
+          f"{rec.clearance * 1000:.0f} mm")
 
 
 def test_prediction_names_a_palm_that_hits_the_object() -> None:
