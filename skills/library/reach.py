@@ -47,8 +47,21 @@ until the tip is within ``tolerance`` of the target.
 Outcomes: ``success``; ``failure`` (no posture or path, or the tip did not
 settle within tolerance: the message gives the error); ``contact`` when
 ``guarded`` and the wrist force deviates from its value at the start by more
-than ``contact_force`` (norm of the force part of the wrist wrench). The
-gripper's command is left as it is.
+than ``contact_force`` (norm of the force part of the wrist wrench).
+
+The gripper. Reaching for an object with an empty hand whose fingers are
+narrower than the planned grasp's opening (closed, or partly closed, on
+nothing after a failed grasp), reach opens them to that opening while the arm
+moves, and before a straight final segment onto the object the arm waits at
+its start until they are open (at most ``OPEN_TIME`` plus the stroke at the
+gripper's speed; else ``failure`` saying the gripper did not open); a reach
+that ends without such a segment (an approach above the object) succeeds
+only once they are open. The hand counts as holding something when every
+tactile finger reads more than ``NO_CONTACT`` (without tactile fingers: the
+gripper pushes with more than ``NO_CONTACT`` at a width above its closed
+width); then, as for a marker target or fingers already open wide enough,
+the gripper's command is left as it is (reach while holding is a carry:
+opening would drop the object).
 """
 
 from __future__ import annotations
@@ -58,6 +71,8 @@ from typing import Any
 import numpy as np
 
 from forethought.architecture.interfaces import (
+    GripperCommand,
+    GripperSpec,
     ParamSpec,
     RobotCommand,
     RobotState,
@@ -75,12 +90,36 @@ from forethought.skills.grasp_planner import Grasp
 from forethought.skills.kinematics import tip_error
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 from forethought.skills.posture import grasp_rotation
-from forethought.skills.sensors import GripWatch, watch_held, wrist_force
+from forethought.skills.sensors import NO_CONTACT, GripWatch, watch_held, wrist_force
 
 #: Longest time (s) the final posture is held waiting for the tip to settle.
 SETTLE_TIME = 0.5
 #: m: a reach to an object with an offset up to this grasps it (straight final segment).
 ONTO_OBJECT = 0.03
+#: Opening an empty gripper: longest wait (s) beyond the stroke at the gripper's speed, the
+#: width (m) short of the grasp's opening that will do, and the force limit (N) of the
+#: opening fingers.
+OPEN_TIME = 1.0
+OPEN_SLACK = 0.002
+OPEN_FORCE = 10.0
+#: Width (m) above the closed width below which fingers are closed (on nothing).
+CLOSED_MARGIN = 0.002
+
+
+def hand_holds(state: RobotState, arm: str, gripper: GripperSpec) -> bool:
+    """Whether the gripper on ``arm`` holds something (see module docstring, "The gripper").
+
+    Every tactile finger reads more than :data:`~skills.sensors.NO_CONTACT` N;
+    a gripper without tactile fingers: its effort exceeds that and its width is
+    above ``min_width`` by more than :data:`CLOSED_MARGIN` m.
+    """
+    gs = state.grippers.get(arm)
+    if gs is None:
+        return False
+    touch = np.asarray(gs.tactile, dtype=float)
+    if touch.size:
+        return bool(np.all(touch > NO_CONTACT))
+    return float(gs.effort) > NO_CONTACT and gs.width > gripper.min_width + CLOSED_MARGIN
 
 
 class Reach(Skill):
@@ -169,6 +208,7 @@ class Reach(Skill):
         self.settle_start: float | None = None
         self.final_error = float("nan")
         self.grasp = None
+        self.open_cmd: GripperCommand | None = None
         name: str = p.target
         try:
             pose = self._pose(name, self.q_last)
@@ -191,6 +231,28 @@ class Reach(Skill):
             self.error = f"{ctx.path}: reach '{name}': {self.plan.message}"
             return
         self.motion = self.plan.motion
+        self._plan_opening(state)
+
+    def _plan_opening(self, state: RobotState) -> None:
+        """Open an empty hand narrower than the grasp's opening (module docstring)."""
+        self.open_cmd = None
+        self.open_wait: float | None = None
+        self.line_start = -1
+        if self.grasp is None or self.motion is None:
+            return
+        g = self.ctx.embodiment.gripper_of(self.ctx.arm)
+        gs = state.grippers.get(self.ctx.arm)
+        self.opening = min(self.grasp.opening, g.max_width)
+        if gs is None or gs.width >= self.opening - OPEN_SLACK or hand_holds(state,
+                                                                              self.ctx.arm, g):
+            return
+        self.open_cmd = GripperCommand(width=self.opening, speed=g.max_speed,
+                                       force=min(OPEN_FORCE, g.max_force))
+        self.open_time = OPEN_TIME + (self.opening - gs.width) / max(g.max_speed, 1e-6)
+        self.open_from = gs.width
+        line = self.plan.line if self.plan is not None else None
+        if line is not None and self.motion.parts[-1] is line:
+            self.line_start = int(self.motion.starts[-1])
 
     def step(self, state: RobotState) -> RobotCommand | Done:
         if self.grip is None:
@@ -212,21 +274,61 @@ class Reach(Skill):
             if df > self.contact_force:
                 return Done("contact", f"{self.ctx.path}: reach stopped: wrist force changed by "
                                        f"{df:.1f} N (> contact_force {self.contact_force:.1f} N)")
+        opened = self._opened(state)
         if not self.motion.finished(self.k):
+            if self.k == self.line_start and not opened:
+                # The fingers must be open before the straight segment onto the object.
+                assert self.plan is not None and self.plan.line is not None
+                return self._wait_open(state) or self._opening(hold(arm, self.plan.line.q))
             cmd = self.motion.command(self.k)
             self.k += 1
-            return cmd
+            return self._opening(cmd)
         if self.settle_start is None:
             self.settle_start = state.time
         self.final_error, _ = tip_error(self.kin, q, self.position)
-        if self.final_error <= self.tolerance:
+        if self.final_error <= self.tolerance and opened:
             return Done("success", self._notes())
+        if not opened:
+            return self._wait_open(state) or self._opening(self.motion.command(self.k))
         if state.time - self.settle_start >= SETTLE_TIME - 1e-9:
             return Done("failure", f"{self.ctx.path}: reach: tip error "
                                    f"{self.final_error * 1000:.1f} mm after settling "
                                    f"{SETTLE_TIME:.1f} s exceeds the tolerance "
                                    f"{self.tolerance * 1000:.1f} mm. {self._notes()}".strip())
         return self.motion.command(self.k)
+
+    def _opened(self, state: RobotState) -> bool:
+        """True unless this reach opens the gripper and the fingers are not yet open."""
+        if self.open_cmd is None:
+            return True
+        gs = state.grippers[self.ctx.arm]
+        if gs.width >= self.opening - OPEN_SLACK:
+            self.open_cmd = None  # open: the gripper keeps its last command
+            if self.plan is not None:
+                self.plan.notes.append(f"opened the empty gripper from "
+                                       f"{self.open_from * 1000:.0f} mm to "
+                                       f"{self.opening * 1000:.0f} mm")
+            return True
+        return False
+
+    def _wait_open(self, state: RobotState) -> Done | None:
+        """Failure when the fingers have not opened in time (the wait starts on first call)."""
+        if self.open_wait is None:
+            self.open_wait = state.time
+        if state.time - self.open_wait < self.open_time - 1e-9:
+            return None
+        width = state.grippers[self.ctx.arm].width
+        return Done("failure", f"{self.ctx.path}: reach: the gripper did not open to the "
+                               f"grasp's {self.opening * 1000:.0f} mm (width {width * 1000:.1f} "
+                               f"mm after {self.open_time:.1f} s): the fingers would hit the "
+                               f"object")
+
+    def _opening(self, cmd: RobotCommand) -> RobotCommand:
+        """``cmd`` with the opening gripper command while the fingers open."""
+        if self.open_cmd is None:
+            return cmd
+        return RobotCommand(arms=dict(cmd.arms), grippers={**cmd.grippers,
+                                                           self.ctx.arm: self.open_cmd})
 
     def _notes(self) -> str:
         return "; ".join(self.plan.notes) if self.plan is not None else ""
