@@ -7,8 +7,19 @@ belief. The tip keeps its offset from the held object's believed centre (when
 that offset is plausible, i.e. within the object; otherwise the object is
 assumed grasped at its centre) and its current yaw, pointing down.
 
-1. move (joint space, as reach: Pa + minimum-jerk + table check) to
-   ``clearance`` above the resting pose;
+1. move (joint space, as reach: Pa + minimum-jerk, with the obstacle
+   clearance of seed 000 eq. 9 and 13) to ``clearance`` above the resting
+   pose. Obstacles, as for reach (:func:`~skills.collision.scene_obstacles`):
+   the table, every other believed object (the one to stack on too: the
+   lowering below is what brings the held object onto it) and, on a
+   two-armed robot, the other arm. The held object is part of the moving
+   hand: its believed shape, at its pose relative to the tip when place
+   starts, becomes spheres attached to the hand (:mod:`skills.held`), kept
+   ``margin`` (the embodiment's ``[collision]``) clear of every obstacle along
+   the path (a bounce, Pb, when the direct path would bring it closer), and
+   its bottom ``TABLE_MARGIN`` above the table; a path nothing clears fails
+   naming what it would hit (``collision: arm link held 'cube' with object
+   'wall' ...``);
 2. hold still 0.1 s and average the vertical wrist force (``f_top``);
 3. lower straight down at ``speed`` (damped-least-squares steps) until the
    vertical wrist force (mean of the last 3 periods) differs from ``f_top``
@@ -39,8 +50,10 @@ from forethought.architecture.interfaces import (
 )
 from forethought.architecture.interfaces.geometry import GRAVITY, object_half_extents
 from forethought.skills.base import Done, Skill
+from forethought.skills.collision import arm_spheres, scene_obstacles
 from forethought.skills.commanders import CartesianLine, JointMotion, hold
 from forethought.skills.context import arm_kinematics, lookup_target
+from forethought.skills.held import with_held_object
 from forethought.skills.kinematics import tip_error
 from forethought.skills.planning import TABLE_MARGIN, MotionPlan, max_step, plan_to_pose
 from forethought.skills.ports import HAND_PARAM
@@ -143,9 +156,14 @@ class Place(Skill):
         distance = float(np.linalg.norm(self.top - tip))
         # The held object hangs below the tip: keep its bottom TABLE_MARGIN above the table.
         margin = TABLE_MARGIN + max(0.0, float(offset[2]) + hh)
+        obstacles, _ = scene_obstacles(ctx.embodiment, ctx.world, arm, state, (held_name,))
+        spheres = with_held_object(arm_spheres(ctx.embodiment, arm), self.q_last, held_name,
+                                   held.shape, held.size, tip - offset,
+                                   held.pose.orientation)
         self.plan = plan_to_pose(ctx, self.kin, self.q_last, self.top, self.rotation,
                                  max(0.5, distance / APPROACH_SPEED),
-                                 table_z=ctx.world.table_height(), margin=margin)
+                                 table_z=ctx.world.table_height(), margin=margin,
+                                 obstacles=obstacles, spheres=spheres)
         if self.plan.trajectory is None:
             self.error = f"{ctx.path}: place on '{target}': {self.plan.message}"
             return
