@@ -34,7 +34,7 @@ from forethought.skills.base import SkillContext
 from forethought.skills.collision import ArmSpheres, Hit, Obstacle, closest_hit
 from forethought.skills.commanders import CartesianLine, Chain, JointMotion
 from forethought.skills.kinematics import ArmKinematics, rotation_error
-from forethought.skills.planning import MotionPlan, max_step, plan_to_pose
+from forethought.skills.planning import TABLE_MARGIN, MotionPlan, max_step, plan_to_pose
 
 #: Longest (m) and most turning (rad) reach that is one straight line.
 STRAIGHT_RANGE = 0.2
@@ -144,7 +144,7 @@ def _near_rotation(r0: np.ndarray, rotation: np.ndarray) -> np.ndarray:
 def plan_reach(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position: np.ndarray,
                rotation: np.ndarray, duration: float, *, table_z: float,
                onto_object: bool, obstacles: Sequence[Obstacle] = (),
-               spheres: ArmSpheres | None = None) -> ReachPlan:
+               spheres: ArmSpheres | None = None, margin: float = TABLE_MARGIN) -> ReachPlan:
     """Plan a reach (see module docstring): straight, joint then straight, or joint only.
 
     Parameters
@@ -157,6 +157,9 @@ def plan_reach(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position: 
         takes its own, from :data:`LINE_SPEED`).
     onto_object : bool
         The goal grasps an object: approach it on a straight final segment.
+    margin : float, m
+        Height above the table the tip and fingers keep in a joint-space move
+        (more when a held object hangs below the hand).
     """
     q0 = np.asarray(q0, dtype=float)
     position = np.asarray(position, dtype=float)
@@ -175,7 +178,7 @@ def plan_reach(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position: 
     if onto_object:
         pre = position - APPROACH_DISTANCE * rotation[:, 2]
         joint = plan_to_pose(ctx, kin, q0, pre, rotation, duration, table_z=table_z,
-                             obstacles=obstacles, spheres=spheres)
+                             margin=margin, obstacles=obstacles, spheres=spheres)
         if joint.trajectory is not None:
             qf = joint.trajectory.thetaf
             rot = _near_rotation(kin.fk(qf)[1], rotation)
@@ -191,7 +194,7 @@ def plan_reach(ctx: SkillContext, kin: ArmKinematics, q0: np.ndarray, position: 
                                  lengthened=joint.lengthened or longer, hit=joint.hit)
             straight_note = f"no straight final segment: {why}"
     joint = plan_to_pose(ctx, kin, q0, position, rotation, duration, table_z=table_z,
-                         obstacles=obstacles, spheres=spheres)
+                         margin=margin, obstacles=obstacles, spheres=spheres)
     if joint.trajectory is None:
         return ReachPlan(None, joint.message, hit=joint.hit)
     jm = JointMotion(arm, joint.trajectory, ctx.control_dt, kin.lower, kin.upper)

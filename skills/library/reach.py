@@ -40,7 +40,12 @@ time law; onto a grasp from farther away, a joint-space move to a pre-grasp
 follow the minimum-jerk direct movement of eq. 4 over ``duration`` (lengthened
 if a joint would exceed the velocity limits), with a bounce (eq. 5, posture
 from Pb, eq. 11-15) when the direct path would come too close to an obstacle;
-a path no bounce clears fails naming the link and what it would hit. Run: one
+a path no bounce clears fails naming the link and what it would hit.
+Carrying (the hand holds something, see "The gripper" below): the believed
+object nearest the tip among those within the collision margin of the hand
+is part of the moving hand, as in place (:mod:`skills.held`): its spheres
+keep clear of the obstacles and its bottom stays ``TABLE_MARGIN`` above the
+table. Run: one
 trajectory point per control period, then hold the final posture up to 0.5 s
 until the tip is within ``tolerance`` of the target.
 
@@ -73,6 +78,7 @@ import numpy as np
 from forethought.architecture.interfaces import (
     GripperCommand,
     GripperSpec,
+    ObjectBelief,
     ParamSpec,
     RobotCommand,
     RobotState,
@@ -80,14 +86,22 @@ from forethought.architecture.interfaces import (
     SkillSpec,
 )
 from forethought.architecture.interfaces.errors import did_you_mean
+from forethought.architecture.interfaces.geometry import object_half_extents
 from forethought.skills.approach import ReachPlan, plan_reach
 from forethought.skills.base import Done, Skill
-from forethought.skills.collision import scene_obstacles
+from forethought.skills.collision import (
+    arm_spheres,
+    object_obstacle,
+    scene_obstacles,
+    signed_distance,
+)
 from forethought.skills.commanders import Chain, hold
 from forethought.skills.context import arm_kinematics, gripper_of, lookup_target
 from forethought.skills.grasp_choice import GRASP_CHOICES, choose_grasp, rotate_z
 from forethought.skills.grasp_planner import Grasp
+from forethought.skills.held import with_held_object
 from forethought.skills.kinematics import tip_error
+from forethought.skills.planning import TABLE_MARGIN
 from forethought.skills.ports import HAND_PARAM, TIP_ERROR
 from forethought.skills.posture import grasp_rotation
 from forethought.skills.sensors import NO_CONTACT, GripWatch, watch_held, wrist_force
@@ -221,17 +235,54 @@ class Reach(Skill):
         if pose is None:
             return
         self.position, self.rotation = pose
-        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, arm, state, (name,))
+        held = self._held(state, name)
+        exclude = (name,) if held is None else (name, held.name)
+        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, arm, state, exclude)
+        margin = TABLE_MARGIN
+        if held is not None:
+            # Carrying: the held object moves with the hand, its bottom above the table.
+            spheres = with_held_object(spheres, self.q_last, held.name, held.shape, held.size,
+                                       held.pose.position, held.pose.orientation)
+            tip = self.kin.fk(self.q_last)[0]
+            bottom = float(held.pose.position[2]) - float(
+                object_half_extents(held.shape, held.size)[2])
+            margin += max(0.0, float(tip[2]) - bottom)
         # Onto a grasp (a descent, or a reach straight to one) the last segment is a line.
         onto = self.grasp is not None and float(np.linalg.norm(p.offset)) <= ONTO_OBJECT
         self.plan = plan_reach(ctx, self.kin, self.q_last, self.position, self.rotation,
                                p.duration, table_z=ctx.world.table_height(), onto_object=onto,
-                               obstacles=obstacles, spheres=spheres)
+                               obstacles=obstacles, spheres=spheres, margin=margin)
         if self.plan.motion is None:
             self.error = f"{ctx.path}: reach '{name}': {self.plan.message}"
             return
         self.motion = self.plan.motion
         self._plan_opening(state)
+
+    def _held(self, state: RobotState, target: str) -> ObjectBelief | None:
+        """The believed object the hand holds (module docstring, "Carrying"), or None."""
+        ctx = self.ctx
+        try:
+            gripper = ctx.embodiment.gripper_of(ctx.arm)
+        except KeyError:
+            return None
+        if not hand_holds(state, ctx.arm, gripper):
+            return None
+        spheres = arm_spheres(ctx.embodiment, ctx.arm)
+        cs = spheres.centers(self.q_last)[spheres.gripper]
+        radii = spheres.radii[spheres.gripper]
+        tip = self.kin.fk(self.q_last)[0]
+        best: tuple[float, ObjectBelief] | None = None
+        for n in ctx.world.object_names():
+            if n == target:
+                continue
+            b = ctx.world.object(n)
+            ob = object_obstacle(n, b.shape, b.size, b.pose.position, b.pose.orientation)
+            if float(np.min(signed_distance(cs, radii, ob))) >= spheres.margin:
+                continue
+            d = float(np.linalg.norm(np.asarray(b.pose.position, dtype=float) - tip))
+            if best is None or d < best[0]:
+                best = (d, b)
+        return None if best is None else best[1]
 
     def _plan_opening(self, state: RobotState) -> None:
         """Open an empty hand narrower than the grasp's opening (module docstring)."""
