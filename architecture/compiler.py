@@ -51,7 +51,16 @@ class CompiledState:
     state: State
     implementation: str  # registry name of the skill that runs
     spec: SkillSpec
-    arm: str | None  # the arm the state's hand role maps to
+    arm: str | None  # the arm the state's hand role maps to (a multi-hand skill: its first port's)
+    #: A multi-hand skill's ports and the distinct arm each maps to, in the spec's order.
+    hand_arms: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def arms(self) -> tuple[str, ...]:
+        """Every arm the state uses: its ports' arms, or its one arm (empty if none)."""
+        if self.hand_arms:
+            return tuple(arm for _, arm in self.hand_arms)
+        return (self.arm,) if self.arm else ()
 
 
 @dataclass(frozen=True)
@@ -291,7 +300,8 @@ def describe_need(need: str, embodiment: EmbodimentSpec) -> str:
     m = _ARMS_NEED.match(need)
     if m:
         return (
-            f"needs {m.group(1)} arms; embodiment '{embodiment.name}' has {_arm_count(embodiment)}"
+            f"needs {m.group(1)} arms (capability '{need}'); embodiment '{embodiment.name}' "
+            f"has {_arm_count(embodiment)}"
         )
     if need.startswith("gripper:"):
         kinds: list[str] = sorted({g.type for g in embodiment.grippers}) or ["none"]
@@ -313,11 +323,8 @@ def _unmet(spec: SkillSpec, embodiment: EmbodimentSpec) -> list[str]:
     return [n for n in sorted(spec.needs) if not has_capability(n, embodiment)]
 
 
-def _arm_of(state: State, embodiment: EmbodimentSpec, bad: Callable[[str], None]) -> str | None:
-    """The arm the state's hand role maps to (None if the skill takes no hand)."""
-    if "hand" not in state.params:
-        return None
-    role = str(state.params["hand"])
+def _role_arm(state: State, role: str, embodiment: EmbodimentSpec,
+              bad: Callable[[str], None]) -> str | None:
     arm = embodiment.roles.get(role)
     if arm is None:
         bad(
@@ -328,9 +335,83 @@ def _arm_of(state: State, embodiment: EmbodimentSpec, bad: Callable[[str], None]
     return arm
 
 
+def _arm_of(state: State, embodiment: EmbodimentSpec, bad: Callable[[str], None]) -> str | None:
+    """The arm the state's hand role maps to (None if the skill takes no hand)."""
+    if "hand" not in state.params:
+        return None
+    return _role_arm(state, str(state.params["hand"]), embodiment, bad)
+
+
+def _hand_arms(state: State, spec: SkillSpec, embodiment: EmbodimentSpec,
+               bad: Callable[[str], None]) -> tuple[tuple[str, str], ...] | None:
+    """Each hand port of a multi-hand ``spec`` with its arm; None after reporting a problem.
+
+    Every port's role must map to an arm, and no two ports to the same arm:
+    one arm cannot be both hands of a two-hand skill.
+    """
+    out: list[tuple[str, str]] = []
+    for port in spec.hands:
+        role = state.params.get(port)
+        if role is None:
+            return None  # the loader reported the missing hands
+        arm = _role_arm(state, str(role), embodiment, bad)
+        if arm is None:
+            return None
+        out.append((port, arm))
+    arms = [a for _, a in out]
+    for arm in dict.fromkeys(arms):
+        ports = [p for p, a in out if a == arm]
+        if len(ports) > 1:
+            roles = ", ".join(f"{p}='{state.params[p]}'" for p in ports)
+            bad(f"state '{state.id}' ({state.skill}): hands {roles} all map to arm '{arm}' on "
+                f"embodiment '{embodiment.name}'; each hand of a {len(spec.hands)}-hand skill "
+                f"needs an arm of its own (roles: "
+                f"{', '.join(f'{r} -> {a}' for r, a in sorted(embodiment.roles.items()))})")
+            return None
+    return tuple(out)
+
+
 def substitution_step_id(index: int, skill: str) -> str:
     """The id of step ``index`` (0-based) of a substituted state, e.g. ``"1_place"``."""
     return f"{index + 1}_{skill}"
+
+
+def _step_value(state: State, spec: SkillSpec, name: str, value: object) -> object:
+    """A substitution step's parameter ``name``: ``"$x"`` is the state's ``x``, else a literal.
+
+    Raises KeyError (the state does not give ``x``) or ValueError (a literal
+    the parameter's type does not parse), each with the reason.
+    """
+    if isinstance(value, str) and value.startswith("$"):
+        ref = value[1:]
+        if ref not in state.params:
+            given = ", ".join(state.params) or "none"
+            raise KeyError(f"parameter '{name}' = \"{value}\": the state gives no '{ref}' "
+                           f"(it gives: {given})")
+        return state.params[ref]
+    if name == "hand":
+        return str(value)
+    try:
+        ps = spec.param(name)
+    except KeyError:
+        declared = [p.name for p in spec.params]
+        raise KeyError(f"parameter '{name}' is not one of its parameters"
+                       f"{did_you_mean(name, declared)} ({', '.join(declared)})") from None
+    if not isinstance(value, str) or ps.type in ("str", "object", "marker", "target", "hand"):
+        return value
+    from forethought.architecture.taskformat.values import (
+        parse_bool,
+        parse_integer,
+        parse_number,
+        parse_vec3,
+    )
+
+    parse = {"float": parse_number, "int": parse_integer, "bool": parse_bool,
+             "vec3": parse_vec3}[ps.type]
+    try:
+        return parse(value)
+    except ValueError as e:
+        raise ValueError(f"parameter '{name}' = \"{value}\": {e}") from None
 
 
 def _check_substitution(
@@ -345,18 +426,21 @@ def _check_substitution(
     """Resolve the steps an embodiment runs instead of ``state``'s skill.
 
     Each step gets the state's parameters that its own spec declares (by
-    name; the others keep their defaults) and the state's hand. A step that
-    needs a parameter the state does not give, a skill that is not
-    registered, or a capability the robot lacks is an error at the state.
+    name; the others keep their defaults) and the state's hand, then the
+    parameters the embodiment maps for that step (``substitution_params``:
+    ``"$x"`` is the state's ``x``, a hand port too; others are literals). A
+    step that needs a parameter the state does not give, a mapping that names
+    one it does not have, a skill that is not registered, or a capability the
+    robot lacks is an error at the state.
     """
     loc = state.loc
     chain = " -> ".join(steps)
     where = f"state '{state.id}' ({state.skill}, substituted by {chain} on '{embodiment.name}')"
+    mappings = embodiment.substitution_params.get(state.skill or "", ())
 
     def bad(msg: str) -> None:
         problems.append(Diagnostic(loc.file, loc.line, loc.col, f"{where}: {msg}"))
 
-    arm = _arm_of(state, embodiment, bad)
     for i, impl in enumerate(steps):
         spec = specs.get(impl)
         if spec is None:
@@ -365,12 +449,27 @@ def _check_substitution(
         unmet = _unmet(spec, embodiment)
         for need in unmet:
             bad(f"step {i + 1} ({impl}) {describe_need(need, embodiment)}")
-        missing = [p.name for p in spec.params if p.required and p.name not in state.params]
+        declared = {p.name for p in spec.params}
+        params = {p.name: state.params[p.name] for p in spec.params if p.name in state.params}
+        mapped = mappings[i] if i < len(mappings) else {}
+        broken = False
+        for name, value in mapped.items():
+            try:
+                params[name] = _step_value(state, spec, name, value)
+            except (KeyError, ValueError) as e:
+                bad(f"step {i + 1} ({impl}): {e.args[0]}")
+                broken = True
+        if "hand" in params and "hand" not in declared:
+            del params["hand"]
+        missing = [p.name for p in spec.params if p.required and p.name not in params]
         for name in missing:
             bad(f"step {i + 1} ({impl}) needs parameter '{name}', which the state does not give")
-        if unmet or missing:
+        step_arm: str | None = None
+        if "hand" in params:
+            step_arm = _role_arm(state, str(params["hand"]), embodiment, bad)
+            broken = broken or step_arm is None
+        if unmet or missing or broken:
             continue
-        params = {p.name: state.params[p.name] for p in spec.params if p.name in state.params}
         following = (
             substitution_step_id(i + 1, steps[i + 1]) if i + 1 < len(steps) else "done"
         )
@@ -389,7 +488,7 @@ def _check_substitution(
             description=f"step {i + 1} of {state.skill} on {embodiment.name}",
         )
         step_path = f"{path}/{step_state.id}"
-        resolved[step_path] = CompiledState(step_path, step_state, impl, spec, arm)
+        resolved[step_path] = CompiledState(step_path, step_state, impl, spec, step_arm)
 
 
 def _skill_specs(specs: Mapping[str, SkillSpec] | None) -> Mapping[str, SkillSpec]:
@@ -439,6 +538,11 @@ def check(
         unmet = _unmet(spec, embodiment)
         for need in unmet:
             bad(f"state '{state.id}' ({state.skill}) {describe_need(need, embodiment)}")
+        if spec.hands:
+            ports = None if unmet else _hand_arms(state, spec, embodiment, bad)
+            if ports is not None:
+                resolved[path] = CompiledState(path, state, impl, spec, ports[0][1], ports)
+            continue
         arm = _arm_of(state, embodiment, bad)
         if not unmet:
             resolved[path] = CompiledState(path, state, impl, spec, arm)
@@ -515,6 +619,8 @@ def _build_machine(
         else:
             cs = resolved[spath]
             arm = f" @{cs.arm}" if cs.arm else ""
+            if cs.hand_arms:
+                arm = " @" + " ".join(f"{port}={a}" for port, a in cs.hand_arms)
             node = py_trees.composites.Sequence(
                 _label(s, f": {cs.implementation}{arm}"),
                 memory=True,

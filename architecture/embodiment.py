@@ -29,6 +29,7 @@ from forethought.architecture.collision_config import read_collision
 from forethought.architecture.configcheck import (
     ConfigChecker,
     fmt_number,
+    join_path,
     read_toml,
     resolve_config,
 )
@@ -174,7 +175,8 @@ class _EmbodimentReader:
             grippers=grippers, roles=roles, skills=skills,
             capabilities=derive_capabilities(arm_specs, grippers),
             controller=controller, workcell=workcell, substitutions=substitutions,
-            noise=noise, description=description, collision=collision)
+            substitution_params=self.substitution_params, noise=noise,
+            description=description, collision=collision)
 
     def model_links(self) -> frozenset[str] | None:
         """Links of every parsed model file (None if one failed to parse)."""
@@ -548,15 +550,50 @@ class _EmbodimentReader:
         return out if len(out) == len(table) else None
 
     def substitutions(self, data: Mapping[str, Any]) -> dict[str, tuple[str, ...]] | None:
+        """``[substitutions]``: abstract skill -> the skills run instead, in order.
+
+        Each step is a skill name, or an inline table ``{ skill = "place",
+        target = "$set_down", hand = "$giver" }`` that also maps the step's
+        parameters: ``"$name"`` takes the state's value of ``name`` (a
+        parameter or hand port), anything else is a literal. The mappings go to
+        :attr:`substitution_params` (one dict per step, empty for a bare name).
+        """
         c = self.check
+        self.substitution_params: dict[str, tuple[dict[str, Any], ...]] = {}
         table = c.table(data, "substitutions", "")
         if table is None:
             return None
         out: dict[str, tuple[str, ...]] = {}
-        for k in table:
-            seq = c.strings(table, k, "substitutions")
-            if seq is not None:
-                out[k] = seq
+        for k, value in table.items():
+            kp = join_path("substitutions", k)
+            if not isinstance(value, list) or not value:
+                c.error(kp, "expected an array of strings (skill names) or inline tables "
+                            "{ skill = \"...\", param = \"$state_param\" }, at least one")
+                continue
+            names: list[str] = []
+            maps: list[dict[str, Any]] = []
+            for i, step in enumerate(value):
+                where = f"{kp}[{i}]"
+                if isinstance(step, str) and step:
+                    names.append(step)
+                    maps.append({})
+                elif isinstance(step, dict) and isinstance(step.get("skill"), str) \
+                        and step["skill"]:
+                    bad = [n for n, v in step.items()
+                           if not isinstance(v, str | int | float | bool)]
+                    if bad:
+                        c.error(where, f"parameter(s) {bad}: expected a string, number or "
+                                       "boolean")
+                        continue
+                    names.append(step["skill"])
+                    maps.append({n: v for n, v in step.items() if n != "skill"})
+                else:
+                    c.error(where, "expected a skill name or an inline table with a "
+                                   "'skill' key, e.g. { skill = \"place\", target = "
+                                   "\"$set_down\" }")
+            if len(names) == len(value):
+                out[k] = tuple(names)
+                self.substitution_params[k] = tuple(maps)
         return out if len(out) == len(table) else None
 
     def sensors(self, data: Mapping[str, Any]) -> SensorNoise | None:

@@ -193,8 +193,13 @@ class Episode:
             kinematics=self.kinematics,
             rng=rng,
             path=cs.path,
+            arms=dict(cs.hand_arms),
         )
         return cls(dict(cs.state.params), ctx)
+
+    def _state_arms(self, cs: CompiledState) -> list[str]:
+        """The arms a state's skill uses (both of a two-hand skill), for prediction and signals."""
+        return list(cs.arms) or [self._arms[0]]
 
     def _clock(self, sim_time: float, path: str, skill: str | None = None) -> None:
         """Record the robot's time, enforce the episode budget, pace in real-time mode."""
@@ -249,6 +254,8 @@ class Episode:
         if cs is not None:
             fields.update(skill=cs.state.skill, implementation=cs.implementation, arm=cs.arm,
                           params=dict(cs.state.params))
+            if cs.hand_arms:  # a two-hand state: every port's arm (one-hand traces unchanged)
+                fields["arms"] = dict(cs.hand_arms)
             self.belief.sync_robot(state)
         self.sink("state_enter", **fields)
 
@@ -257,10 +264,10 @@ class Episode:
         if not self.options.predict:
             return
         t0 = time.perf_counter()
-        arm = cs.arm or self._arms[0]
         with self._skill_code(cs):
             skill = self._skill(cs)
-            pred = self.belief.predict(lambda robot: run_skill(skill, robot), arms=[arm])
+            pred = self.belief.predict(lambda robot: run_skill(skill, robot),
+                                       arms=self._state_arms(cs))
         wall = time.perf_counter() - t0
         self.timings["predict"] += wall
         self._pred = pred
@@ -312,7 +319,6 @@ class Episode:
     def perceive(self, cs: CompiledState) -> str:
         t0 = time.perf_counter()
         pred = self._pred
-        arm = cs.arm or self._arms[0]
         if self._skip:
             assert pred is not None
             outcome = pred.result.outcome
@@ -324,7 +330,7 @@ class Episode:
         else:
             result = self._result
             assert result is not None
-            observed = collect_signals(self.robot, result, [arm])
+            observed = collect_signals(self.robot, result, self._state_arms(cs))
             self._last_signals = observed
             surprises: list[Surprise] = []
             if pred is not None:

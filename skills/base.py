@@ -25,7 +25,7 @@ GRASP rule that the simulated robot runs the real control logic, seed 003
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -59,7 +59,11 @@ class SkillContext:
 
     ``arm`` is the arm the state's hand role maps to on this embodiment;
     ``kinematics`` maps arm names to :class:`skills.kinematics.ArmKinematics`.
-    ``path`` is the tree path of the state, for messages.
+    ``path`` is the tree path of the state, for messages. A skill of several
+    hands (``SkillSpec.hands``) also gets ``arms``: each hand port's arm (the
+    compiler made them distinct), and ``arm`` is its first port's;
+    :meth:`for_arm` gives the context of one of them, for the one-arm pieces
+    such a skill runs.
     """
 
     arm: str
@@ -68,10 +72,23 @@ class SkillContext:
     kinematics: Mapping[str, Any]
     rng: np.random.Generator
     path: str = ""
+    arms: Mapping[str, str] = field(default_factory=dict)  # hand port -> arm
 
     @property
     def control_dt(self) -> float:
         return self.embodiment.controller.control_dt
+
+    def arm_of(self, port: str) -> str:
+        """The arm of hand port ``port``; KeyError naming the ports when it has none."""
+        try:
+            return self.arms[port]
+        except KeyError:
+            raise KeyError(f"{self.path}: no hand port '{port}' (ports: "
+                           f"{', '.join(self.arms) or 'none'})") from None
+
+    def for_arm(self, arm: str) -> SkillContext:
+        """This context for a one-arm piece on ``arm`` (same world, rng and path)."""
+        return replace(self, arm=arm, arms={})
 
 
 class Skill:

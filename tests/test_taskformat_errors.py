@@ -166,7 +166,7 @@ def test_malformed_xml_is_located():
 def test_unknown_skill_with_did_you_mean_and_the_known_skills():
     text = mutate('skill="lift"', 'skill="lfit"')
     d = only(errors_of(text), "unknown skill 'lfit'")
-    assert "(did you mean 'lift'?)" in d.message and "known skills: haptic_grasp" in d.message
+    assert "(did you mean 'lift'?)" in d.message and "known skills: bimanual_grasp" in d.message
     assert_at(d, text, 'skill="lfit"')
 
 

@@ -15,7 +15,9 @@ Leaves, kept to what sensors can tell (``thr`` is ``contact_threshold``, N):
     width is above ``min_width + closed_margin`` (the fingers did not close on
     nothing); the width fits the object (at most its widest horizontal chord
     plus ``closed_margin``); the object is visible and, when tip positions are
-    known, within ``holding_distance`` of the hand's tip.
+    known, the hand's tip is within ``holding_distance`` of the object's
+    bounding box (not of its centre: a long box held at its two ends by two
+    hands is held by each, though its centre is far from both tips).
 ``at(object, target, tolerance)``
     the object's xy distance to the target (marker or object) is at most
     ``tolerance`` and it rests on it: its bottom is within ``rest_tolerance``
@@ -259,14 +261,17 @@ def _holding(cond: Condition, view: WorldView) -> bool:
     ex, ey, _ = view.extents[name]
     if width <= g.min_width + view.closed_margin or width > math.hypot(ex, ey) + view.closed_margin:
         return False
-    return _near_tip(view, arm, p)
+    return _near_tip(view, arm, p, name)
 
 
-def _near_tip(view: WorldView, arm: str, p: np.ndarray) -> bool:
+def _near_tip(view: WorldView, arm: str, p: np.ndarray, name: str | None = None) -> bool:
+    """The arm's tip is within ``holding_distance`` of the object (its box, if ``name``)."""
     if view.tips is None or arm not in view.tips:
         return True
     tip = np.asarray(view.tips[arm], dtype=float)
-    return float(np.linalg.norm(p - tip)) <= view.holding_distance
+    half = np.asarray(view.extents[name], dtype=float) / 2.0 if name else np.zeros(3)
+    outside = np.maximum(np.abs(tip - p) - half, 0.0)  # distance to the upright box
+    return float(np.linalg.norm(outside)) <= view.holding_distance
 
 
 def _support_top(view: WorldView, target: str) -> tuple[np.ndarray, float] | None:
@@ -325,7 +330,7 @@ def _contact(cond: Condition, view: WorldView) -> bool:
         bottom = float(p[2] - view.extents[name][2] / 2.0)
         return abs(bottom - view.table_height) <= view.rest_tolerance
     if hand_arm is not None:
-        return view.touching_fingers(hand_arm) >= 1 and _near_tip(view, hand_arm, p)
+        return view.touching_fingers(hand_arm) >= 1 and _near_tip(view, hand_arm, p, name)
     q = view.position(other)
     if q is None:
         return False

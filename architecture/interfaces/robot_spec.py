@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from forethought.architecture.interfaces.pose import Pose, Vec3
 from forethought.architecture.interfaces.scenario import SensorNoise
@@ -148,6 +148,10 @@ class EmbodimentSpec:
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     workcell: WorkcellSpec = field(default_factory=WorkcellSpec)
     substitutions: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    #: Per substituted skill, per step: the step's parameters mapped from the state's
+    #: (``"$name"``) or given literally; empty where the step takes them by name.
+    substitution_params: Mapping[str, tuple[Mapping[str, Any], ...]] = field(
+        default_factory=dict)
     noise: SensorNoise = field(default_factory=lambda: SensorNoise())  # what the robot assumes
     collision: CollisionSpec = field(default_factory=CollisionSpec)
     description: str = ""

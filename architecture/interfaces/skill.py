@@ -105,6 +105,14 @@ class SkillSpec:
     capabilities (for example ``"arms>=1"``, ``"gripper:parallel"``,
     ``"tactile"``, ``"wrist_wrench"``); ``outcomes`` always include
     ``success`` and ``failure``; ``timeout`` is in s of simulated time.
+
+    ``hands`` are the hand ports of a skill that uses more than one hand (in
+    the style of BehaviorTree.CPP's statically declared ports), for example
+    ``("giver", "taker")``: the task state names one hand role per port, in
+    this order (``hands="left right"``), the compiler maps each to a distinct
+    arm, and the run gets each role as a parameter of the port's name
+    (``params.giver``) and its arm in ``SkillContext.arms``. A one-hand skill
+    leaves ``hands`` empty and takes the ``hand`` parameter instead.
     """
 
     name: str
@@ -114,6 +122,17 @@ class SkillSpec:
     needs: frozenset[str] = frozenset()
     outcomes: tuple[str, ...] = ("success", "failure")
     timeout: float = 10.0  # s of simulated time
+    hands: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        names = [p.name for p in self.params]
+        if self.hands and (len(self.hands) < 2 or len(set(self.hands)) != len(self.hands)):
+            raise ValueError(f"skill '{self.name}': hands: expected two or more distinct port "
+                             f"names, got {self.hands!r}")
+        clash = [h for h in self.hands if h in names or h == "hand"]
+        if clash:
+            raise ValueError(f"skill '{self.name}': hand port(s) {clash} clash with a "
+                             "parameter name (or 'hand'); a hand port is not also a parameter")
 
     def param(self, name: str) -> ParamSpec:
         for p in self.params:
@@ -145,7 +164,7 @@ class Params:
     __slots__ = ("_spec", "_values")
 
     def __init__(self, spec: SkillSpec, given: Mapping[str, Any]) -> None:
-        declared = [p.name for p in spec.params]
+        declared = [p.name for p in spec.params] + list(spec.hands)
         for name in given:
             if name not in declared:
                 raise SkillError(f"no parameter '{name}'{did_you_mean(name, declared)}; its "
@@ -160,6 +179,12 @@ class Params:
             else:
                 value = p.default
             values[p.name] = _typed(spec, p, value)
+        for port in spec.hands:  # each hand port: the hand role the state names for it
+            role = given.get(port)
+            if not isinstance(role, str):
+                raise SkillError(f"hand port '{port}': expected a hand role, got {role!r}",
+                                 skill=spec.name)
+            values[port] = role
         object.__setattr__(self, "_spec", spec)
         object.__setattr__(self, "_values", values)
 

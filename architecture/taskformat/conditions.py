@@ -3,6 +3,9 @@
 Leaves (attributes, defaults):
 
 * ``<holding object="cube" hand="primary"/>``: the hand holds the object;
+  ``<holding object="box" hands="left right"/>``: every one of those hands
+  holds it (an object carried by two hands; read as ``<all>`` of one
+  ``holding`` per hand);
 * ``<at object="cube" target="goal" tolerance="0.03"/>``: the object's
   position is within ``tolerance`` m of the target's (a marker or an object);
 * ``<lifted object="cube" height="0.05"/>``: the object's bottom is at least
@@ -77,6 +80,8 @@ class ConditionParser:
 
     def _leaf(self, element: Any) -> Condition | None:
         tag = element.tag
+        if tag == "holding" and element.get("hands") is not None:
+            return self._held_by_all(element)
         args: dict[str, Any] = {}
         ok = True
         if tag != "gripper_closed":
@@ -92,6 +97,31 @@ class ConditionParser:
         if tag == "contact":
             ok &= self._name(element, "with", args, self._contact_error)
         return Condition(tag, args, where=str(self.doc.loc(element))) if ok else None
+
+    def _held_by_all(self, element: Any) -> Condition | None:
+        """``<holding hands="a b">``: all of one ``holding`` leaf per hand."""
+        where = str(self.doc.loc(element))
+        if element.get("hand") is not None:
+            self.reporter.add(self.doc.loc(element), "<holding>: give either hand=\"...\" "
+                              "or hands=\"... ...\", not both")
+            return None
+        args: dict[str, Any] = {}
+        if not self._name(element, "object", args, self.names.object_error):
+            return None
+        roles = element.get("hands").split()
+        if len(roles) < 2 or len(set(roles)) != len(roles):
+            self.reporter.add(self.doc.loc(element), f"<holding> attribute 'hands': "
+                              f"'{element.get('hands')}' must name two or more distinct hand "
+                              "roles, e.g. hands=\"left right\"")
+            return None
+        ok = True
+        for role in roles:
+            ok &= self._check(element, role, self.names.hand_error, "hands")
+        if not ok:
+            return None
+        return Condition("all", {}, tuple(
+            Condition("holding", {**args, "hand": role}, where=where) for role in roles),
+            where=where)
 
     def _contact_error(self, name: str) -> str | None:
         n = self.names

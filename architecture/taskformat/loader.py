@@ -222,12 +222,49 @@ class _Builder(Reader):
                 continue
             given[name] = p
         hand = el.get("hand")
-        if spec is None:  # unknown skill: keep the raw values, check the hand role only
-            if hand is not None:
-                self._check_name(el, sid, HAND_PARAM, "hand", hand)
+        if spec is None:  # unknown skill: keep the raw values, check the hand roles only
+            for role in ([hand] if hand is not None else []) + (el.get("hands") or "").split():
+                self._check_name(el, sid, HAND_PARAM, "hand", role)
             return ({n: p.get("value") for n, p in given.items()},
                     {n: self.doc.loc(p) for n, p in given.items()})
-        return self._typed_params(el, sid, spec, given, hand)
+        values, locs = self._typed_params(el, sid, spec, given, hand)
+        if spec.hands:
+            for port, role in self._hand_ports(el, sid, spec, hand).items():
+                values[port], locs[port] = role, self.doc.loc(el)
+        elif el.get("hands") is not None:
+            self.error(el, f"state '{sid}': skill '{spec.name}' uses one hand; write "
+                       f"hand=\"...\" instead of hands=\"{short(el.get('hands'))}\"")
+        return values, locs
+
+    def _hand_ports(self, el: Any, sid: str, spec: SkillSpec,
+                    hand: str | None) -> dict[str, str]:
+        """The hand role of each of a multi-hand skill's ports, from ``hands="a b"``."""
+        ports = spec.hands
+        example = " ".join(f"<{p}>" for p in ports)
+        where = f"state '{sid}': skill '{spec.name}' uses {len(ports)} hands ({', '.join(ports)})"
+        text = el.get("hands")
+        if text is None:
+            instead = f" instead of hand=\"{short(hand)}\"" if hand is not None else ""
+            self.error(el, f"{where}: name one hand role for each with hands=\"{example}\""
+                       f"{instead}")
+            return {}
+        if hand is not None:
+            self.error(el, f"{where}: give its hands as hands=\"{example}\" only; remove "
+                       f"hand=\"{short(hand)}\"")
+        roles = text.split()
+        if len(roles) != len(ports):
+            self.error(el, f"{where}: hands=\"{short(text)}\" names {len(roles)} role(s); "
+                       f"expected {len(ports)}, in this order: hands=\"{example}\"", True)
+            return {}
+        out: dict[str, str] = {}
+        for port, role in zip(ports, roles, strict=True):
+            if role in out.values():
+                self.error(el, f"{where}: hand role '{role}' is given for two ports; each "
+                           "port needs a hand of its own")
+                return {}
+            if self._check_name(el, sid, HAND_PARAM, "hand", role):
+                out[port] = role
+        return out if len(out) == len(ports) else {}
 
     def _typed_params(self, el: Any, sid: str, spec: SkillSpec, given: dict[str, Any],
                       hand: str | None) -> tuple[dict[str, Any], dict[str, Location]]:

@@ -1,7 +1,8 @@
 """The shipped skills, and the one list of them (:data:`SHIPPED`).
 
 Each module holds one skill class (reach, haptic_grasp, lift, place, release,
-retreat), a plain class with its :class:`~architecture.interfaces.SkillSpec`.
+retreat, bimanual_grasp, bimanual_lift), a plain class with its
+:class:`~architecture.interfaces.SkillSpec`.
 Importing them registers nothing: :mod:`skills.registry` registers the
 classes of :data:`SHIPPED`. A new shipped skill is one module plus one line here.
 """
@@ -9,6 +10,8 @@ classes of :data:`SHIPPED`. A new shipped skill is one module plus one line here
 from __future__ import annotations
 
 from forethought.skills.base import Skill
+from forethought.skills.library.bimanual_grasp import BimanualGrasp
+from forethought.skills.library.bimanual_lift import BimanualLift
 from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.library.lift import Lift
 from forethought.skills.library.place import Place
@@ -17,6 +20,8 @@ from forethought.skills.library.release import Release
 from forethought.skills.library.retreat import Retreat
 
 #: Every skill Forethought ships; skills.registry registers them in this order.
-SHIPPED: tuple[type[Skill], ...] = (Reach, HapticGrasp, Lift, Place, Release, Retreat)
+SHIPPED: tuple[type[Skill], ...] = (Reach, HapticGrasp, Lift, Place, Release, Retreat,
+                                     BimanualGrasp, BimanualLift)
 
-__all__ = ["SHIPPED", "HapticGrasp", "Lift", "Place", "Reach", "Release", "Retreat"]
+__all__ = ["SHIPPED", "BimanualGrasp", "BimanualLift", "HapticGrasp", "Lift", "Place", "Reach",
+           "Release", "Retreat"]

@@ -1,0 +1,254 @@
+"""bimanual_grasp: both hands take one object, each on its own side, and share its load.
+
+Hand ports ``first`` and ``second`` (``hands="left right"``): the compiler
+maps them to two distinct arms.
+
+1. **Choose a pair** (on start, :func:`skills.two_hands.grasp_pairs`): the
+   grasp planner's candidates for the believed object (``grasp`` = ``auto``,
+   ``top`` or ``side``), top grasps also slid toward the object's two ends;
+   for each arm the ones it reaches (the grasp and ``approach_distance``
+   behind it, seed 000 eq. 6-10), then the pair on opposite sides of the
+   object's centre, far enough apart for two hands, with the two arms'
+   collision spheres clear of each other at the grasp postures, lowest summed
+   posture cost (seed 000 eq. 6) first. None: ``failure`` naming why
+   (nothing fits the gripper, one arm reaches nothing, no pair keeps the arms
+   apart).
+2. **Approach** both at once (:func:`skills.approach.plan_reach`, as
+   ``reach`` does onto an object): a joint-space move to ``approach_distance``
+   back along each grasp's approach axis, then a straight line onto the
+   grasp; each arm's plan keeps clear of the table, the other believed
+   objects and the other arm at its start posture. Both grippers open to
+   their grasp's opening on the way.
+3. **Close** both with tactile confirmation (``haptic_grasp``'s closing and
+   squeeze, :class:`skills.library.grasp.HapticGrasp`, imported): each hand
+   squeezes what half the believed mass needs, with no torque about its grasp
+   point (the other hand holds the other side). ``success`` once both hands
+   report success; the first hand that fails fails the skill, named.
+
+Signals (both hands): ``grasp_width_first``/``_second`` (m, when every finger
+first felt contact), ``grip_force_first``/``_second`` (mean tactile reading,
+N), and recorded: ``separation`` (m between the two grasp points).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from forethought.architecture.interfaces import (
+    GripperCommand,
+    ParamSpec,
+    RobotCommand,
+    RobotState,
+    SignalSpec,
+    SkillSpec,
+)
+from forethought.skills.approach import plan_reach
+from forethought.skills.base import Done, Skill, SkillContext
+from forethought.skills.collision import arm_spheres, scene_obstacles, world_obstacles
+from forethought.skills.commanders import Chain, hold
+from forethought.skills.context import arm_kinematics, gripper_of
+from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripper_geometry
+from forethought.skills.grasp_planner import Grasp
+from forethought.skills.grip_force import Squeeze, contact_friction, squeeze_to_carry
+from forethought.skills.library.grasp import HapticGrasp
+from forethought.skills.two_hands import (
+    Reachable,
+    SideBySide,
+    grasp_pairs,
+    reachable_grasps,
+    slid_to_ends,
+)
+
+#: The hand ports, in the order a state names their roles (``hands="left right"``).
+PORTS = ("first", "second")
+
+
+class ShareGrasp(HapticGrasp):
+    """``haptic_grasp`` for one hand of two: it squeezes for half the load and no torque.
+
+    The other hand holds the object's other side, so the object's weight is
+    shared and its torque about this grasp point is taken by the other hand.
+    """
+
+    def _squeeze(self, state: RobotState) -> Squeeze:
+        p, g = self.params, self.gripper
+        obj = self.ctx.world.object(p.object)
+        _, r_tip = arm_kinematics(self.ctx).fk(np.asarray(state.arms[self.ctx.arm].q,
+                                                          dtype=float))
+        return squeeze_to_carry(
+            0.5 * obj.mass, contact_friction(obj.friction, g.finger_friction), obj.shape,
+            r_tip[:, 1], np.zeros(3), carry_acceleration=p.carry_acceleration,
+            limit=g.max_force, safety=p.safety, floor=min(p.force, g.max_force))
+
+
+class _ToGrasp:
+    """One arm's approach onto a chosen grasp: plan_reach, then hold (a :class:`Piece`)."""
+
+    def __init__(self, ctx: SkillContext, grasp: Grasp, obj: str, duration: float) -> None:
+        self.ctx, self.grasp, self.obj, self.duration = ctx, grasp, obj, duration
+        self.kin = arm_kinematics(ctx)
+        self.gripper = gripper_of(ctx)
+        self.motion: Chain | None = None
+        self.error = ""
+        self.k = 0
+        self.q_last = np.zeros(self.kin.n)
+
+    def on_start(self, state: RobotState) -> None:
+        ctx = self.ctx
+        self.q_last = np.asarray(state.arms[ctx.arm].q, dtype=float).copy()
+        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, ctx.arm, state,
+                                             (self.obj,))
+        plan = plan_reach(ctx, self.kin, self.q_last, self.grasp.position, self.grasp.rotation,
+                          self.duration, table_z=ctx.world.table_height(), onto_object=True,
+                          obstacles=obstacles, spheres=spheres)
+        self.motion = plan.motion
+        self.error = plan.message
+
+    def step(self, state: RobotState) -> RobotCommand | Done:
+        self.q_last = np.asarray(state.arms[self.ctx.arm].q, dtype=float).copy()
+        if self.motion is None:
+            return Done("failure", f"no approach onto its grasp: {self.error}")
+        if self.motion.finished(self.k):
+            return Done("success")
+        cmd = self.motion.command(self.k)
+        self.k += 1
+        g = self.gripper
+        cmd.grippers[self.ctx.arm] = GripperCommand(
+            width=min(self.grasp.opening, g.max_width), speed=g.max_speed, force=5.0)
+        return cmd
+
+    def on_halt(self) -> RobotCommand | None:
+        return hold(self.ctx.arm, self.q_last)
+
+
+class BimanualGrasp(Skill):
+    """Both hands grasp one object on opposite sides (see module docstring)."""
+
+    spec = SkillSpec(
+        name="bimanual_grasp",
+        doc="both hands reach grasps on opposite sides of one object (chosen for both arms "
+            "at once), close with tactile confirmation and share its load",
+        params=(
+            ParamSpec("object", "object", doc="the object both hands take"),
+            ParamSpec("grasp", "str", "", "auto", "which grasps: 'auto', 'top' or 'side'"),
+            ParamSpec("approach_distance", "float", "m", 0.1, "the straight final approach "
+                      "onto each grasp", minimum=0.0),
+            ParamSpec("duration", "float", "s", 2.5, "movement time to the pre-grasps",
+                      minimum=0.1),
+            ParamSpec("force", "float", "N", 10.0, "least squeeze per finger", minimum=0.0),
+            ParamSpec("carry_acceleration", "float", "m/s^2", 3.0, "largest acceleration "
+                      "of the held object the squeeze must withstand", minimum=0.0),
+        ),
+        hands=PORTS,
+        signals=(
+            SignalSpec("grasp_width_first", "width", "m", "first hand's width at contact"),
+            SignalSpec("grasp_width_second", "width", "m", "second hand's width at contact"),
+            SignalSpec("grip_force_first", "tactile", "N", "first hand's mean tactile reading"),
+            SignalSpec("grip_force_second", "tactile", "N",
+                       "second hand's mean tactile reading"),
+            SignalSpec("separation", "recorded", "m", "distance between the grasp points"),
+        ),
+        needs=frozenset({"arms>=2", "gripper:parallel", "tactile"}),
+        timeout=20.0,
+    )
+
+    def on_start(self, state: RobotState) -> None:
+        self.error: str | None = None
+        self.phase: SideBySide | None = None
+        self.closers: dict[str, ShareGrasp] = {}
+        self.pair: tuple[Reachable, Reachable] | None = None
+        self.arms = [self.ctx.arm_of(p) for p in PORTS]
+        try:
+            self.pair = self._choose(state)
+        except (KeyError, ValueError) as e:
+            self.error = f"{self.ctx.path}: bimanual_grasp: {e.args[0]}"
+            return
+        if self.pair is None:
+            return
+        pieces = {port: _ToGrasp(self.ctx.for_arm(arm), r.grasp, self.params.object,
+                                 self.params.duration)
+                  for port, arm, r in zip(PORTS, self.arms, self.pair, strict=True)}
+        self.phase = SideBySide(pieces)
+        self.closing = False
+
+    def _choose(self, state: RobotState) -> tuple[Reachable, Reachable] | None:
+        p, ctx = self.params, self.ctx
+        if p.grasp not in GRASP_CHOICES:
+            raise ValueError(f"grasp '{p.grasp}': expected one of {', '.join(GRASP_CHOICES)}")
+        belief = ctx.world.object(p.object)
+        reach: list[list[Reachable]] = []
+        centre = np.asarray(belief.pose.position, dtype=float)
+        for port, arm in zip(PORTS, self.arms, strict=True):
+            actx = ctx.for_arm(arm)
+            kin = arm_kinematics(actx)
+            geometry = gripper_geometry(gripper_of(actx))
+            planned = candidates_for(belief, geometry, ctx.world.table_height(), p.grasp)
+            grasps = [s for g in planned for s in slid_to_ends(g, belief, geometry)]
+            grasps += [g for g in planned if g.approach == "side"]
+            if not grasps:
+                self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no grasp for two "
+                              f"hands fits the {port} hand's gripper ({len(planned)} one-hand "
+                              "grasps fit)")
+                return None
+            # The arm's own side of the object only: the far side would cross the other arm.
+            base = kin.fk(np.asarray(state.arms[arm].q, dtype=float))[0]
+            near = [g for g in grasps if np.dot(g.position - centre, base - centre) > 0.0]
+            q0 = np.asarray(state.arms[arm].q, dtype=float)
+            obstacles = world_obstacles(ctx.world, (p.object,))
+            ok, why = reachable_grasps(kin, near, q0, p.approach_distance,
+                                       arm_spheres(ctx.embodiment, arm), obstacles,
+                                       ctx.world.table_height())
+            if not ok:
+                first = f" (first: {why[0]})" if why else ""
+                self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': unreachable: arm "
+                              f"'{arm}' ({port} hand) reaches none of the {len(near)} grasps "
+                              f"on its side{first}")
+                return None
+            reach.append(ok)
+        spheres = (arm_spheres(ctx.embodiment, self.arms[0]),
+                   arm_spheres(ctx.embodiment, self.arms[1]))
+        pairs = grasp_pairs(reach[0], reach[1], centre, spheres)
+        if not pairs:
+            self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no pair of grasps on "
+                          f"opposite sides keeps the arms clear of each other "
+                          f"({len(reach[0])} x {len(reach[1])} reachable grasps tried)")
+            return None
+        return pairs[0]
+
+    def step(self, state: RobotState) -> RobotCommand | Done:
+        if self.error is not None or self.phase is None:
+            return Done("failure", self.error or "bimanual_grasp: no plan")
+        out = self.phase.step(state)
+        if not isinstance(out, Done):
+            return out
+        if out.outcome != "success":
+            return Done("failure", f"{self.ctx.path}: bimanual_grasp: "
+                                   f"{'closing' if self.closing else 'approach'}: {out.message}")
+        if self.closing:
+            return Done("success", f"both hands hold '{self.params.object}': {out.message}")
+        self.closing = True
+        p = self.params
+        for port, arm in zip(PORTS, self.arms, strict=True):
+            self.closers[port] = ShareGrasp(
+                {"object": p.object, "force": p.force,
+                 "carry_acceleration": p.carry_acceleration},
+                self.ctx.for_arm(arm))
+        self.phase = SideBySide(dict(self.closers))
+        return self.step(state)  # the closing starts in this period
+
+    def on_halt(self) -> RobotCommand | None:
+        return self.phase.halt() if self.phase is not None else None
+
+    def signals(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for port, closer in self.closers.items():
+            sig = closer.signals()
+            out[f"grip_force_{port}"] = sig["grip_force"]
+            if "grasp_width" in sig:
+                out[f"grasp_width_{port}"] = sig["grasp_width"]
+        if self.pair is not None:
+            out["separation"] = float(np.linalg.norm(self.pair[0].grasp.position
+                                                     - self.pair[1].grasp.position))
+        return out

@@ -1,0 +1,208 @@
+"""Pieces that skills of two hands share: one-arm skills run side by side, grasp pairs.
+
+:class:`SideBySide` steps one-arm skill instances (each with the context of
+its own arm, :meth:`~skills.base.SkillContext.for_arm`) with the same
+measured state and merges their commands: every piece commands only its own
+arm and gripper, so the merge is a union. A piece that has finished gets no
+more ``step`` calls; its arm and gripper hold their last command (the robot
+interface's contract for absent commands). The run fails as soon as one
+piece fails, naming which.
+
+:func:`grasp_pairs` chooses grasps for two arms on one object at once: each
+arm's candidates from the grasp planner (:mod:`skills.grasp_planner`),
+top grasps also slid toward the object's two ends along the tip's x axis (so
+that two hands fit on one long object); a pair takes grasps on opposite sides
+of the object's centre, at least ``min_separation`` apart, each reachable by
+its arm (the posture solver, seed 000 eq. 6-10), with the two arms' collision
+spheres (:mod:`skills.collision`) at least their margin apart at the grasp
+postures. Pairs are ranked by the sum of the posture costs (seed 000 eq. 6).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+import numpy as np
+
+from forethought.architecture.interfaces import ObjectBelief, RobotCommand, RobotState
+from forethought.architecture.interfaces.geometry import quat_to_matrix
+from forethought.skills.base import Done
+from forethought.skills.avoidance import collision_free_posture
+from forethought.skills.collision import ArmSpheres, Obstacle
+from forethought.skills.grasp_planner import Grasp, GripperGeometry
+from forethought.skills.kinematics import ArmKinematics
+from forethought.skills.posture import PostureResult
+
+#: m: least distance between the two grasp points of a pair (two hands side by side).
+MIN_SEPARATION = 0.12
+#: m: the pads of a slid grasp keep this much of the object beyond their outer edge.
+END_MARGIN = 0.015
+
+
+def merge(commands: Sequence[RobotCommand]) -> RobotCommand:
+    """The union of one-arm commands (each names only its own arm and gripper)."""
+    out = RobotCommand()
+    for c in commands:
+        out.arms.update(c.arms)
+        out.grippers.update(c.grippers)
+    return out
+
+
+class Piece(Protocol):
+    """What :class:`SideBySide` runs: the lifecycle of a one-arm :class:`~skills.base.Skill`."""
+
+    def on_start(self, state: RobotState) -> None: ...
+
+    def step(self, state: RobotState) -> RobotCommand | Done: ...
+
+    def on_halt(self) -> RobotCommand | None: ...
+
+
+class SideBySide:
+    """Run one-arm skill pieces together, one control period per :meth:`step`.
+
+    ``pieces`` maps a label (the hand port, for messages) to a skill instance.
+    :meth:`step` returns the merged command, or :class:`Done` once every
+    piece has finished (``success``) or one has failed (its outcome and
+    message, prefixed with its label).
+    """
+
+    def __init__(self, pieces: Mapping[str, Piece]) -> None:
+        self.pieces = dict(pieces)
+        self.done: dict[str, Done] = {}
+        self.started = False
+
+    def step(self, state: RobotState) -> RobotCommand | Done:
+        if not self.started:
+            for piece in self.pieces.values():
+                piece.on_start(state)
+            self.started = True
+        commands: list[RobotCommand] = []
+        for label, piece in self.pieces.items():
+            if label in self.done:
+                continue
+            out = piece.step(state)
+            if isinstance(out, Done):
+                self.done[label] = out
+                if out.outcome != "success":
+                    return Done(out.outcome, f"{label} hand: {out.message}")
+            else:
+                commands.append(out)
+        if len(self.done) == len(self.pieces):
+            return Done("success", "; ".join(f"{k}: {d.message}" for k, d in self.done.items()
+                                             if d.message))
+        return merge(commands)
+
+    def halt(self) -> RobotCommand:
+        """The last commands of the pieces still running."""
+        return merge([c for label, p in self.pieces.items() if label not in self.done
+                      for c in [p.on_halt()] if c is not None])
+
+
+def slid_to_ends(g: Grasp, belief: ObjectBelief, geometry: GripperGeometry) -> list[Grasp]:
+    """A top grasp slid both ways along its tip x axis to near the object's ends.
+
+    The tip's x axis is the direction along which the fingers' pads are
+    ``finger_width`` wide; the slide keeps :data:`END_MARGIN` of the object
+    beyond the pads. Returns ``[]`` for a side grasp or an object too short
+    to slide on.
+
+    Parameters
+    ----------
+    g : Grasp
+        A planner candidate (``approach == "top"``).
+    belief : ObjectBelief
+        The object (box extents or cylinder size), for its extent along x.
+    geometry : GripperGeometry
+        Finger width (m).
+    """
+    if g.approach != "top" or belief.shape != "box":
+        return []
+    x = g.rotation[:, 0]
+    r_obj = quat_to_matrix(belief.pose.orientation)
+    half = 0.5 * np.abs(r_obj.T @ x) @ np.asarray(belief.size, dtype=float)
+    slide = float(half) - 0.5 * geometry.finger_width - END_MARGIN
+    if slide < 0.5 * MIN_SEPARATION:
+        return []
+    centre = np.asarray(belief.pose.position, dtype=float)
+    out = []
+    for sign in (1.0, -1.0):
+        p = g.position + sign * slide * x
+        out.append(replace(g, position=p, com_offset=float(np.linalg.norm(p - centre))))
+    return out
+
+
+@dataclass(frozen=True)
+class Reachable:
+    """A grasp one arm reaches: the grasp, its posture ``q`` (n,) rad and posture cost (rad²)."""
+
+    grasp: Grasp
+    q: np.ndarray
+    cost: float
+
+
+def reachable_grasps(kin: ArmKinematics, grasps: Sequence[Grasp], q0: np.ndarray,
+                     back: float, spheres: ArmSpheres, obstacles: Sequence[Obstacle],
+                     table_z: float) -> tuple[list[Reachable], list[str]]:
+    """The grasps ``kin``'s arm reaches from ``q0``: at the grasp and ``back`` m behind it.
+
+    Each posture solves Pa with the obstacle clearance of eq. 9 (seed 000;
+    :func:`skills.avoidance.collision_free_posture`: the table and
+    ``obstacles``, keeping the spheres' margin). Returns the reachable ones
+    (posture at the grasp, cost ``|q - q0|²``, seed 000 eq. 6) and the
+    solver's reasons for the others.
+    """
+    out: list[Reachable] = []
+    why: list[str] = []
+
+    def solve(q: np.ndarray, p: np.ndarray, r: np.ndarray) -> PostureResult:
+        res, _ = collision_free_posture(kin, spheres, q, p, r, obstacles, table_z=table_z,
+                                        margin=spheres.margin)
+        return res
+
+    for g in grasps:
+        pre = solve(q0, g.position - back * g.approach_axis, g.rotation)
+        if not pre.success:
+            why.append(pre.message)
+            continue
+        at = solve(pre.q, g.position, g.rotation)
+        if not at.success:
+            why.append(f"the grasp pose itself: {at.message}")
+            continue
+        out.append(Reachable(g, at.q, float(np.sum((at.q - q0) ** 2))))
+    return out, why
+
+
+def arms_clearance(a: ArmSpheres, qa: np.ndarray, b: ArmSpheres, qb: np.ndarray) -> float:
+    """Least surface distance (m) between two arms' collision spheres at postures qa, qb."""
+    ca, cb = a.centers(qa), b.centers(qb)
+    d = np.linalg.norm(ca[:, None, :] - cb[None, :, :], axis=2)
+    return float(np.min(d - a.radii[:, None] - b.radii[None, :]))
+
+
+def grasp_pairs(first: Sequence[Reachable], second: Sequence[Reachable], centre: np.ndarray,
+                spheres: tuple[ArmSpheres, ArmSpheres],
+                min_separation: float = MIN_SEPARATION) -> list[tuple[Reachable, Reachable]]:
+    """Pairs of grasps for two arms on one object, best (lowest summed cost) first.
+
+    A pair's grasp points lie on opposite sides of ``centre`` (3,) m (their
+    offsets from it point away from each other), at least ``min_separation``
+    m apart, and the arms' spheres at the two grasp postures stay at least the
+    larger of their margins apart.
+    """
+    margin = max(spheres[0].margin, spheres[1].margin)
+    out = []
+    for a in first:
+        for b in second:
+            da, db = a.grasp.position - centre, b.grasp.position - centre
+            if float(np.dot(da, db)) >= 0.0:
+                continue
+            if float(np.linalg.norm(a.grasp.position - b.grasp.position)) < min_separation:
+                continue
+            if arms_clearance(spheres[0], a.q, spheres[1], b.q) < margin:
+                continue
+            out.append((a, b))
+    out.sort(key=lambda ab: ab[0].cost + ab[1].cost)
+    return out
