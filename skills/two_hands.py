@@ -26,17 +26,27 @@ from typing import Protocol
 
 import numpy as np
 
-from forethought.architecture.interfaces import ObjectBelief, RobotCommand, RobotState
+from forethought.architecture.interfaces import (
+    GripperCommand,
+    ObjectBelief,
+    RobotCommand,
+    RobotState,
+)
 from forethought.architecture.interfaces.geometry import quat_to_matrix
-from forethought.skills.base import Done
+from forethought.skills.approach import plan_reach
 from forethought.skills.avoidance import collision_free_posture
-from forethought.skills.collision import ArmSpheres, Obstacle
+from forethought.skills.base import Done, SkillContext
+from forethought.skills.collision import ArmSpheres, Obstacle, scene_obstacles
+from forethought.skills.commanders import Chain, hold
+from forethought.skills.context import arm_kinematics, gripper_of
 from forethought.skills.grasp_planner import Grasp, GripperGeometry
 from forethought.skills.kinematics import ArmKinematics
 from forethought.skills.posture import PostureResult
 
 #: m: least distance between the two grasp points of a pair (two hands side by side).
 MIN_SEPARATION = 0.12
+#: N: finger force while the gripper opens on the way to a grasp.
+OPEN_FORCE = 5.0
 #: m: the pads of a slid grasp keep this much of the object beyond their outer edge.
 END_MARGIN = 0.015
 
@@ -101,30 +111,87 @@ class SideBySide:
                       for c in [p.on_halt()] if c is not None])
 
 
-def slid_to_ends(g: Grasp, belief: ObjectBelief, geometry: GripperGeometry) -> list[Grasp]:
-    """A top grasp slid both ways along its tip x axis to near the object's ends.
+class MoveTo:
+    """One arm's move to a tip pose (a :class:`Piece`): planned on start, then followed.
+
+    :func:`skills.approach.plan_reach` as ``reach`` plans it: onto an object
+    (``onto_object``) a joint-space move to a pre-grasp and a straight line,
+    else a direct (or bounced) minimum-jerk movement; clear of the table, the
+    believed objects but ``exclude`` (and those the hand holds) and the other
+    arms at their postures when it starts. ``opening`` (m), if given, opens
+    the gripper to that width on the way; otherwise the gripper is left as it
+    is. Fails, naming why, when there is no plan.
+    """
+
+    def __init__(self, ctx: SkillContext, position: np.ndarray, rotation: np.ndarray,
+                 duration: float, *, exclude: Sequence[str] = (), onto_object: bool = False,
+                 opening: float | None = None) -> None:
+        self.ctx, self.position, self.rotation = ctx, np.asarray(position, dtype=float), rotation
+        self.duration, self.exclude, self.onto, self.opening = (duration, tuple(exclude),
+                                                                onto_object, opening)
+        self.kin = arm_kinematics(ctx)
+        self.motion: Chain | None = None
+        self.error = ""
+        self.k = 0
+        self.q_last = np.zeros(self.kin.n)
+
+    def on_start(self, state: RobotState) -> None:
+        ctx = self.ctx
+        self.q_last = np.asarray(state.arms[ctx.arm].q, dtype=float).copy()
+        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, ctx.arm, state,
+                                             self.exclude)
+        plan = plan_reach(ctx, self.kin, self.q_last, self.position, self.rotation,
+                          self.duration, table_z=ctx.world.table_height(),
+                          onto_object=self.onto, obstacles=obstacles, spheres=spheres)
+        self.motion = plan.motion
+        self.error = plan.message
+
+    def step(self, state: RobotState) -> RobotCommand | Done:
+        self.q_last = np.asarray(state.arms[self.ctx.arm].q, dtype=float).copy()
+        if self.motion is None:
+            return Done("failure", f"no path to {np.round(self.position, 3).tolist()} m: "
+                                   f"{self.error}")
+        if self.motion.finished(self.k):
+            return Done("success")
+        cmd = self.motion.command(self.k)
+        self.k += 1
+        if self.opening is not None:
+            g = gripper_of(self.ctx)
+            cmd.grippers[self.ctx.arm] = GripperCommand(
+                width=min(self.opening, g.max_width), speed=g.max_speed, force=OPEN_FORCE)
+        return cmd
+
+    def on_halt(self) -> RobotCommand | None:
+        return hold(self.ctx.arm, self.q_last)
+
+
+def slid_to_ends(g: Grasp, belief: ObjectBelief, geometry: GripperGeometry,
+                 least: float = 0.5 * MIN_SEPARATION) -> list[Grasp]:
+    """A grasp slid both ways along its tip x axis to near the object's ends along that axis.
 
     The tip's x axis is the direction along which the fingers' pads are
-    ``finger_width`` wide; the slide keeps :data:`END_MARGIN` of the object
-    beyond the pads. Returns ``[]`` for a side grasp or an object too short
-    to slide on.
+    ``finger_width`` wide (horizontal for a top grasp, vertical for a side
+    grasp closing horizontally); the slide keeps :data:`END_MARGIN` of the
+    object beyond the pads. Returns ``[]`` for an object that is not a box, or
+    too short along x to slide on by ``least`` m (by default half of
+    :data:`MIN_SEPARATION`: two hands side by side).
 
     Parameters
     ----------
     g : Grasp
-        A planner candidate (``approach == "top"``).
+        A planner candidate.
     belief : ObjectBelief
-        The object (box extents or cylinder size), for its extent along x.
+        The object (box extents), for its extent along x.
     geometry : GripperGeometry
         Finger width (m).
     """
-    if g.approach != "top" or belief.shape != "box":
+    if belief.shape != "box":
         return []
     x = g.rotation[:, 0]
     r_obj = quat_to_matrix(belief.pose.orientation)
     half = 0.5 * np.abs(r_obj.T @ x) @ np.asarray(belief.size, dtype=float)
     slide = float(half) - 0.5 * geometry.finger_width - END_MARGIN
-    if slide < 0.5 * MIN_SEPARATION:
+    if slide < least:
         return []
     centre = np.asarray(belief.pose.position, dtype=float)
     out = []

@@ -252,7 +252,8 @@ def test_capability_errors_are_all_reported_with_location():
               final("done", "success")])
     problems, _ = check(t, emb(caps=frozenset({"arms:1", "arms>=1"})), SPECS)
     text = [str(p) for p in problems]
-    assert "t.xml:14:5: state 'a' (carry) needs 2 arms (capability 'arms>=2'); embodiment 'robo' has 1" in text
+    assert ("t.xml:14:5: state 'a' (carry) needs 2 arms (capability 'arms>=2'); embodiment "
+            "'robo' has 1") in text
     assert any(s.startswith("t.xml:20:5: state 'b' (grasp) needs 'tactile'") for s in text)
     assert any(s.startswith("t.xml:25:5: state 'c': embodiment 'robo' has no implementation "
                             "of skill 'fly'") for s in text)
@@ -329,5 +330,6 @@ def test_substitution_steps_are_checked_too():
     text = [str(p) for p in problems]
     prefix = ("t.xml:9:5: state 'a' (handover, substituted by reach -> carry2 -> graps on "
               "'robo'): ")
-    assert prefix + "step 2 (carry2) needs 2 arms (capability 'arms>=2'); embodiment 'robo' has 1" in text
+    assert prefix + ("step 2 (carry2) needs 2 arms (capability 'arms>=2'); embodiment 'robo' "
+                     "has 1") in text
     assert prefix + "step 3 'graps' is not a registered skill (did you mean 'grasp'?)" in text

@@ -1,7 +1,7 @@
 """The shipped skills, and the one list of them (:data:`SHIPPED`).
 
 Each module holds one skill class (reach, haptic_grasp, lift, place, release,
-retreat, bimanual_grasp, bimanual_lift), a plain class with its
+retreat, bimanual_grasp, bimanual_lift, regrasp), a plain class with its
 :class:`~architecture.interfaces.SkillSpec`.
 Importing them registers nothing: :mod:`skills.registry` registers the
 classes of :data:`SHIPPED`. A new shipped skill is one module plus one line here.
@@ -16,12 +16,13 @@ from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.library.lift import Lift
 from forethought.skills.library.place import Place
 from forethought.skills.library.reach import Reach
+from forethought.skills.library.regrasp import Regrasp
 from forethought.skills.library.release import Release
 from forethought.skills.library.retreat import Retreat
 
 #: Every skill Forethought ships; skills.registry registers them in this order.
 SHIPPED: tuple[type[Skill], ...] = (Reach, HapticGrasp, Lift, Place, Release, Retreat,
-                                     BimanualGrasp, BimanualLift)
+                                     BimanualGrasp, BimanualLift, Regrasp)
 
 __all__ = ["SHIPPED", "BimanualGrasp", "BimanualLift", "HapticGrasp", "Lift", "Place", "Reach",
-           "Release", "Retreat"]
+           "Regrasp", "Release", "Retreat"]

@@ -37,23 +37,20 @@ from typing import Any
 import numpy as np
 
 from forethought.architecture.interfaces import (
-    GripperCommand,
     ParamSpec,
     RobotCommand,
     RobotState,
     SignalSpec,
     SkillSpec,
 )
-from forethought.skills.approach import plan_reach
-from forethought.skills.base import Done, Skill, SkillContext
-from forethought.skills.collision import arm_spheres, scene_obstacles, world_obstacles
-from forethought.skills.commanders import Chain, hold
+from forethought.skills.base import Done, Skill
+from forethought.skills.collision import arm_spheres, world_obstacles
 from forethought.skills.context import arm_kinematics, gripper_of
 from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripper_geometry
-from forethought.skills.grasp_planner import Grasp
 from forethought.skills.grip_force import Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.two_hands import (
+    MoveTo,
     Reachable,
     SideBySide,
     grasp_pairs,
@@ -81,46 +78,6 @@ class ShareGrasp(HapticGrasp):
             0.5 * obj.mass, contact_friction(obj.friction, g.finger_friction), obj.shape,
             r_tip[:, 1], np.zeros(3), carry_acceleration=p.carry_acceleration,
             limit=g.max_force, safety=p.safety, floor=min(p.force, g.max_force))
-
-
-class _ToGrasp:
-    """One arm's approach onto a chosen grasp: plan_reach, then hold (a :class:`Piece`)."""
-
-    def __init__(self, ctx: SkillContext, grasp: Grasp, obj: str, duration: float) -> None:
-        self.ctx, self.grasp, self.obj, self.duration = ctx, grasp, obj, duration
-        self.kin = arm_kinematics(ctx)
-        self.gripper = gripper_of(ctx)
-        self.motion: Chain | None = None
-        self.error = ""
-        self.k = 0
-        self.q_last = np.zeros(self.kin.n)
-
-    def on_start(self, state: RobotState) -> None:
-        ctx = self.ctx
-        self.q_last = np.asarray(state.arms[ctx.arm].q, dtype=float).copy()
-        obstacles, spheres = scene_obstacles(ctx.embodiment, ctx.world, ctx.arm, state,
-                                             (self.obj,))
-        plan = plan_reach(ctx, self.kin, self.q_last, self.grasp.position, self.grasp.rotation,
-                          self.duration, table_z=ctx.world.table_height(), onto_object=True,
-                          obstacles=obstacles, spheres=spheres)
-        self.motion = plan.motion
-        self.error = plan.message
-
-    def step(self, state: RobotState) -> RobotCommand | Done:
-        self.q_last = np.asarray(state.arms[self.ctx.arm].q, dtype=float).copy()
-        if self.motion is None:
-            return Done("failure", f"no approach onto its grasp: {self.error}")
-        if self.motion.finished(self.k):
-            return Done("success")
-        cmd = self.motion.command(self.k)
-        self.k += 1
-        g = self.gripper
-        cmd.grippers[self.ctx.arm] = GripperCommand(
-            width=min(self.grasp.opening, g.max_width), speed=g.max_speed, force=5.0)
-        return cmd
-
-    def on_halt(self) -> RobotCommand | None:
-        return hold(self.ctx.arm, self.q_last)
 
 
 class BimanualGrasp(Skill):
@@ -167,8 +124,9 @@ class BimanualGrasp(Skill):
             return
         if self.pair is None:
             return
-        pieces = {port: _ToGrasp(self.ctx.for_arm(arm), r.grasp, self.params.object,
-                                 self.params.duration)
+        pieces = {port: MoveTo(self.ctx.for_arm(arm), r.grasp.position, r.grasp.rotation,
+                               self.params.duration, exclude=(self.params.object,),
+                               onto_object=True, opening=r.grasp.opening)
                   for port, arm, r in zip(PORTS, self.arms, self.pair, strict=True)}
         self.phase = SideBySide(pieces)
         self.closing = False
@@ -185,7 +143,8 @@ class BimanualGrasp(Skill):
             kin = arm_kinematics(actx)
             geometry = gripper_geometry(gripper_of(actx))
             planned = candidates_for(belief, geometry, ctx.world.table_height(), p.grasp)
-            grasps = [s for g in planned for s in slid_to_ends(g, belief, geometry)]
+            grasps = [s for g in planned if g.approach == "top"
+                      for s in slid_to_ends(g, belief, geometry)]
             grasps += [g for g in planned if g.approach == "side"]
             if not grasps:
                 self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no grasp for two "

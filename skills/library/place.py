@@ -5,7 +5,8 @@ z raised by the held object's half height (and, when the target is an
 object to stack on, by the target's half height too), all from the world
 belief. The tip keeps its offset from the held object's believed centre (when
 that offset is plausible, i.e. within the object; otherwise the object is
-assumed grasped at its centre) and its current yaw, pointing down.
+assumed grasped at its centre) and its current yaw, pointing down (or, with
+``keep_orientation``, the orientation it has: a side grasp keeps the object upright).
 
 1. move (joint space, as reach: Pa + minimum-jerk + table check) to
    ``clearance`` above the resting pose;
@@ -83,6 +84,9 @@ class Place(Skill):
             ParamSpec("speed", "float", "m/s", 0.04, "lowering speed", minimum=0.0),
             ParamSpec("contact_force", "float", "N", 3.0, "change of vertical wrist force that "
                       "means touched down", minimum=0.0),
+            ParamSpec("keep_orientation", "bool", "", False, "keep the hand's orientation "
+                      "instead of turning it to point down (an object held from the side, "
+                      "e.g. after a handover, stays upright)"),
             HAND_PARAM,
         ),
         signals=(
@@ -139,7 +143,8 @@ class Place(Skill):
             offset = np.zeros(3)
         self.rest_tip = rest_centre + offset
         self.top = self.rest_tip + np.array([0.0, 0.0, p.clearance])
-        self.rotation = grasp_rotation(float(np.arctan2(r_tip[1, 0], r_tip[0, 0])))
+        self.rotation = (r_tip if p.keep_orientation
+                         else grasp_rotation(float(np.arctan2(r_tip[1, 0], r_tip[0, 0]))))
         distance = float(np.linalg.norm(self.top - tip))
         # The held object hangs below the tip: keep its bottom TABLE_MARGIN above the table.
         margin = TABLE_MARGIN + max(0.0, float(offset[2]) + hh)
