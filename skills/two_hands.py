@@ -158,7 +158,8 @@ class MoveTo:
         if self.opening is not None:
             g = gripper_of(self.ctx)
             cmd.grippers[self.ctx.arm] = GripperCommand(
-                width=min(self.opening, g.max_width), speed=g.max_speed, force=OPEN_FORCE)
+                width=min(self.opening, g.max_width), speed=g.max_speed,
+                force=min(OPEN_FORCE, g.max_force))
         return cmd
 
     def on_halt(self) -> RobotCommand | None:

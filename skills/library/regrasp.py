@@ -72,7 +72,13 @@ from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripp
 from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.planning import max_step
 from forethought.skills.sensors import NO_CONTACT, tactile, wrist_force
-from forethought.skills.two_hands import MoveTo, Reachable, reachable_grasps, slid_to_ends
+from forethought.skills.two_hands import (
+    OPEN_FORCE,
+    MoveTo,
+    Reachable,
+    reachable_grasps,
+    slid_to_ends,
+)
 
 PORTS = ("giver", "taker")
 #: s: still hold before the taker's wrist is read (after the giver opened).
@@ -282,8 +288,8 @@ class Regrasp(Skill):
         """Step 5: the giver opens; after a still hold, the taker must carry the object."""
         g = gripper_of(self.ctx.for_arm(self.giver))
         t = state.time - self.t_phase
-        cmd = RobotCommand(grippers={self.giver: GripperCommand(self.giver_opening, g.max_speed,
-                                                                5.0)})
+        cmd = RobotCommand(grippers={self.giver: GripperCommand(
+            self.giver_opening, g.max_speed, min(OPEN_FORCE, g.max_force))})
         if t < OPEN_TIME + WEIGH_TIME - 1e-9:
             return cmd
         touch = tactile(state, self.taker)
