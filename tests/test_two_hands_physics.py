@@ -1,6 +1,6 @@
 """Two-hand skills in PyBullet on dual_panda: bimanual_grasp + bimanual_lift, and regrasp.
 
-Slow (about 45 s together on this machine): each runs the real skills in a
+Slow (about 56 s together on this machine): each runs the real skills in a
 physics world whose beliefs are its own object poses. The objects differ from
 the shipped tasks' (sizes, masses, places), so nothing here is tuned on them.
 """
