@@ -439,7 +439,9 @@ def _check_substitution(
     mappings = embodiment.substitution_params.get(state.skill or "", ())
 
     def bad(msg: str) -> None:
-        problems.append(Diagnostic(loc.file, loc.line, loc.col, f"{where}: {msg}"))
+        d = Diagnostic(loc.file, loc.line, loc.col, f"{where}: {msg}")
+        if d not in problems:  # a bad hand role is met by every step that acts with it
+            problems.append(d)
 
     for i, impl in enumerate(steps):
         spec = specs.get(impl)
