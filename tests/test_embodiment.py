@@ -47,6 +47,9 @@ def edited(*replacements: Replacement, extra: str = "") -> str:
         else:
             assert old in text, f"test setup: {old!r} not in panda.toml"
             text = text.replace(old, new, 1)
+    if "[substitutions]" in extra:  # the test's own table stands in for the shipped one
+        text, n = re.subn(r"\n\[substitutions\]\n.*?\n\]\n", "\n", text, count=1, flags=re.S)
+        assert n == 1, "test setup: no [substitutions] table in panda.toml"
     return text + extra
 
 
@@ -115,7 +118,9 @@ def test_shipped_panda_loads_with_limits_from_the_urdf() -> None:
     assert dict(spec.roles) == {"primary": "arm"}
     assert dict(spec.skills) == {}  # no [skills] table: every skill runs by its own name
     assert spec.implementation("haptic_grasp") == "haptic_grasp"
-    assert dict(spec.substitutions) == {}
+    # One arm: a regrasp (handover between two hands) is put down and picked up again.
+    assert dict(spec.substitutions) == {"regrasp": ("place", "release", "retreat", "reach",
+                                                    "reach", "haptic_grasp", "lift")}
     (model,) = spec.models
     assert Path(model.urdf) == PANDA_URDF and Path(model.urdf).is_absolute()
     assert model.base_pose.position == (-0.45, 0.0, 0.0)
@@ -465,7 +470,7 @@ def test_skills_and_substitutions_values(tmp_path: Path) -> None:
     assert has(msgs, "skills.lift", "expected a string, got an integer (3)")
     assert has(msgs, "skills.place", "'plaec' is not a registered skill (did you mean 'place'?); "
                                      "registered: bimanual_grasp, bimanual_lift, haptic_grasp, "
-                                     "lift, place, reach, release, retreat")
+                                     "lift, place, reach, regrasp, release, retreat")
     assert has(msgs, "substitutions.regrasp", "expected an array of strings")
 
 

@@ -45,7 +45,8 @@ CONTRACT = {
     "place": (("success", "failure"), {"arms>=1", "wrist_wrench"}, {
         "target": ("target", "", REQUIRED, None), "object": ("object", "", REQUIRED, None),
         "clearance": ("float", "m", 0.05, None), "speed": ("float", "m/s", 0.04, None),
-        "contact_force": ("float", "N", 3.0, None), "hand": ("hand", "", "primary", None)}, {
+        "contact_force": ("float", "N", 3.0, None), "keep_orientation": ("bool", "", False, None),
+        "hand": ("hand", "", "primary", None)}, {
         "touchdown_height": ("recorded", "m"), "touchdown_force": ("recorded", "N")}),
     "release": (("success", "failure"), {"gripper:parallel"}, {
         "width": ("float", "m", 0.08, None), "speed": ("float", "m/s", 0.1, None),

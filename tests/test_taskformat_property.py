@@ -75,7 +75,7 @@ def assert_sound(task: Task) -> None:
             assert all(t.target in ids for t in s.transitions)
             if s.kind == "action":
                 spec = SPECS[s.skill or ""]
-                assert set(s.params) == {p.name for p in spec.params}
+                assert set(s.params) == {p.name for p in spec.params} | set(spec.hands)
                 for p in spec.params:
                     v = s.params[p.name]
                     if p.type == "float":
