@@ -27,6 +27,7 @@ from typing import Protocol
 import numpy as np
 
 from forethought.architecture.interfaces import (
+    EmbodimentSpec,
     GripperCommand,
     ObjectBelief,
     RobotCommand,
@@ -49,6 +50,13 @@ MIN_SEPARATION = 0.12
 OPEN_FORCE = 5.0
 #: m: the pads of a slid grasp keep this much of the object beyond their outer edge.
 END_MARGIN = 0.015
+
+
+def arm_base(embodiment: EmbodimentSpec, arm: str) -> np.ndarray:
+    """World position (3,) m of the base of ``arm``'s model (where the arm stands)."""
+    model = embodiment.arm(arm).model
+    pose = next(m.base_pose for m in embodiment.models if m.name == model)
+    return np.asarray(pose.position, dtype=float)
 
 
 def merge(commands: Sequence[RobotCommand]) -> RobotCommand:

@@ -53,6 +53,7 @@ from forethought.skills.two_hands import (
     MoveTo,
     Reachable,
     SideBySide,
+    arm_base,
     grasp_pairs,
     reachable_grasps,
     slid_to_ends,
@@ -152,7 +153,7 @@ class BimanualGrasp(Skill):
                               "grasps fit)")
                 return None
             # The arm's own side of the object only: the far side would cross the other arm.
-            base = kin.fk(np.asarray(state.arms[arm].q, dtype=float))[0]
+            base = arm_base(ctx.embodiment, arm)
             near = [g for g in grasps if np.dot(g.position - centre, base - centre) > 0.0]
             q0 = np.asarray(state.arms[arm].q, dtype=float)
             obstacles = world_obstacles(ctx.world, (p.object,))

@@ -76,6 +76,7 @@ from forethought.skills.two_hands import (
     OPEN_FORCE,
     MoveTo,
     Reachable,
+    arm_base,
     reachable_grasps,
     slid_to_ends,
 )
@@ -178,12 +179,6 @@ class Regrasp(Skill):
 
     # ------------------------------------------------------------------ planning
 
-    def _base(self, arm: str) -> np.ndarray:
-        emb = self.ctx.embodiment
-        model = emb.arm(arm).model
-        pose = next(m.base_pose for m in emb.models if m.name == model)
-        return np.asarray(pose.position, dtype=float)
-
     def _plan(self, state: RobotState) -> None:
         """Choose the handover point and the taker's grasp (step 1), or set ``error``."""
         ctx, p = self.ctx, self.params
@@ -201,7 +196,8 @@ class Regrasp(Skill):
         others = world_obstacles(ctx.world, (p.object,))
         geometry = gripper_geometry(gripper_of(tctx))
         reasons: list[str] = []
-        for h in handover_points(self._base(self.giver), self._base(self.taker), p.height):
+        for h in handover_points(arm_base(ctx.embodiment, self.giver),
+                                 arm_base(ctx.embodiment, self.taker), p.height):
             at, _ = collision_free_posture(gkin, gsph, qg0, h + offset, r_tip, others,
                                            table_z=table_z, margin=gsph.margin)
             if not at.success:
