@@ -39,6 +39,12 @@ from forethought.architecture.interfaces.errors import (
 )
 from forethought.architecture.reachability import RoleChoice, choose_arms, reach_warnings
 from forethought.architecture.taskformat.model import Location, State, Task, Transition
+from forethought.architecture.taskformat.values import (
+    parse_bool,
+    parse_integer,
+    parse_number,
+    parse_vec3,
+)
 
 Outcomes = dict[str, str]
 
@@ -399,13 +405,6 @@ def _step_value(state: State, spec: SkillSpec, name: str, value: object) -> obje
                        f"{did_you_mean(name, declared)} ({', '.join(declared)})") from None
     if not isinstance(value, str) or ps.type in ("str", "object", "marker", "target", "hand"):
         return value
-    from forethought.architecture.taskformat.values import (
-        parse_bool,
-        parse_integer,
-        parse_number,
-        parse_vec3,
-    )
-
     parse = {"float": parse_number, "int": parse_integer, "bool": parse_bool,
              "vec3": parse_vec3}[ps.type]
     try:
