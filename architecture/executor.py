@@ -196,8 +196,13 @@ class Episode:
             kinematics=self.kinematics,
             rng=rng,
             path=cs.path,
+            arms=dict(cs.hand_arms),
         )
         return cls(dict(cs.state.params), ctx)
+
+    def _state_arms(self, cs: CompiledState) -> list[str]:
+        """The arms a state's skill uses (both of a two-hand skill), for prediction and signals."""
+        return list(cs.arms) or [self._arms[0]]
 
     def _clock(self, sim_time: float, path: str, skill: str | None = None) -> None:
         """Record the robot's time, enforce the episode budget, pace in real-time mode."""
@@ -237,8 +242,7 @@ class Episode:
             return  # samples are off, or already written
         if phase == "acted":
             self._recorder = None  # a halt after perceive must not write them twice
-        arm = cs.arm or self._arms[0]
-        self.sink(SAMPLES_EVENT, **recorder.samples(cs.path, phase, [arm]).fields())
+        self.sink(SAMPLES_EVENT, **recorder.samples(cs.path, phase, self._state_arms(cs)).fields())
 
     # ---------------------------------------------------------------- runtime
 
@@ -261,6 +265,8 @@ class Episode:
         if cs is not None:
             fields.update(skill=cs.state.skill, implementation=cs.implementation, arm=cs.arm,
                           params=dict(cs.state.params))
+            if cs.hand_arms:  # a two-hand state: every port's arm (one-hand traces unchanged)
+                fields["arms"] = dict(cs.hand_arms)
             self.belief.sync_robot(state)
         self.sink("state_enter", **fields)
 
@@ -269,7 +275,6 @@ class Episode:
         if not self.options.predict:
             return
         t0 = time.perf_counter()
-        arm = cs.arm or self._arms[0]
         recorders: list[RecordingRobot] = []
 
         def run(robot: RobotInterface) -> SkillResult:
@@ -280,7 +285,7 @@ class Episode:
 
         with self._skill_code(cs):
             skill = self._skill(cs)
-            pred = self.belief.predict(run, arms=[arm])
+            pred = self.belief.predict(run, arms=self._state_arms(cs))
         wall = time.perf_counter() - t0
         self.timings["predict"] += wall
         self._pred = pred
@@ -339,7 +344,6 @@ class Episode:
     def perceive(self, cs: CompiledState) -> str:
         t0 = time.perf_counter()
         pred = self._pred
-        arm = cs.arm or self._arms[0]
         if self._skip:
             assert pred is not None
             outcome = pred.result.outcome
@@ -351,7 +355,7 @@ class Episode:
         else:
             result = self._result
             assert result is not None
-            observed = collect_signals(self.robot, result, [arm])
+            observed = collect_signals(self.robot, result, self._state_arms(cs))
             self._last_signals = observed
             surprises: list[Surprise] = []
             if pred is not None:
