@@ -9,7 +9,10 @@ robot's reachable table area (a ring in front of its base), with an explicit
 
 Run ``python -m forethought.architecture.bench_grid [--seeds N] [--scenario S]
 [--objects a,b] [--robots a,b]``; it prints one row per object, one column per
-robot, ``successes/episodes`` and the nominal surprises. The robots are the
+robot, ``successes/episodes`` and the surprises, then the least executed
+clearance per cell (:mod:`simulator.clearance`, measured in the acting world
+every control period: robot links to the table, to the object except the
+grasping hand's fingers, and between the two arms) and which pair it was. The robots are the
 three shipped ones and ``panda_far``, a Panda on a 6 cm pedestal at the far
 edge of a larger table facing -x, written as a config by :func:`far_panda_config`.
 """
@@ -28,9 +31,15 @@ from pathlib import Path
 
 import numpy as np
 
-from forethought.architecture.api import load_embodiment, load_scenario, load_task, run_episode
+from forethought.architecture.api import load_embodiment, load_scenario, load_task
+from forethought.architecture.compiler import compile_task
 from forethought.architecture.embodiment import EMBODIMENTS_DIR
-from forethought.architecture.interfaces import EmbodimentSpec
+from forethought.architecture.executor import EpisodeResult
+from forethought.architecture.interfaces import EmbodimentSpec, Scenario
+from forethought.architecture.runner import Loaded, local_robot
+from forethought.architecture.runner import run_episode as run_loaded
+from forethought.architecture.taskformat.model import Task
+from forethought.simulator.clearance import Clearance, ClearanceMonitor, ClearanceWatch
 from forethought.statemachines import task_path
 
 
@@ -137,6 +146,27 @@ def write_task(obj: GridObject, start: np.ndarray, goal: np.ndarray, folder: Pat
     return path
 
 
+#: Least executed clearance (m) issue 7 asks for.
+MIN_CLEARANCE = 0.01
+
+
+def run_measured(task: Task, robot: EmbodimentSpec, scenario: Scenario, seed: int,
+                 grasped: str) -> tuple[EpisodeResult, Clearance]:
+    """One episode as :func:`~architecture.api.run_episode` runs it, with its executed clearance.
+
+    The acting world is wrapped in a :class:`~simulator.clearance.ClearanceWatch`
+    whose monitor lets the ``primary`` hand's fingers touch ``grasped``.
+    """
+    compiled = compile_task(task, robot)
+    loaded = Loaded(task, compiled.embodiment, scenario, compiled)
+    with local_robot(loaded, seed) as (bus, remote, timed):
+        physics = timed.inner
+        monitor = ClearanceMonitor(physics, {grasped: compiled.embodiment.roles["primary"]})
+        timed.inner = ClearanceWatch(physics, monitor)
+        result = run_loaded(loaded, remote, seed=seed, bus=bus)
+    return result, monitor.minimum()
+
+
 @dataclass(frozen=True)
 class Cell:
     """The outcome of one object on one robot over its seeds."""
@@ -145,6 +175,8 @@ class Cell:
     episodes: int
     surprises: int
     failures: tuple[str, ...]  # the first failing state and its message, per failed episode
+    clearance: Clearance  # the least over the seeds
+    surprise_notes: tuple[str, ...] = ()  # seed, state and message of every surprise
 
 
 def run_cell(obj: GridObject, robot_ref: str | Path, seeds: Sequence[int], scenario: str,
@@ -154,17 +186,23 @@ def run_cell(obj: GridObject, robot_ref: str | Path, seeds: Sequence[int], scena
     world = load_scenario(scenario)
     ok = surprises = 0
     failures = []
+    notes = []
+    least: Clearance | None = None
     for seed in seeds:
         start, goal = draw_positions(robot, np.random.default_rng([seed, 7]))
         task = load_task(write_task(obj, start, goal, folder))
-        result = run_episode(task, robot, scenario=world, seed=seed)
+        result, clear = run_measured(task, robot, world, seed, obj.name)
+        if least is None or clear.distance < least.distance:
+            least = Clearance(f"{clear.pair} (seed {seed})", clear.distance, clear.time)
         ok += int(result.success)
         surprises += len(result.surprises)
+        notes += [f"seed {seed}: {s.state}: {s.message}" for s in result.surprises]
         if not result.success:
             bad = next((r for r in result.states if r.actual != "success"), None)
             why = result.fault or (f"{bad.path}: {bad.message}" if bad else "conditions")
             failures.append(f"seed {seed}: {why}")
-    return Cell(ok, len(seeds), surprises, tuple(failures))
+    assert least is not None, "run_cell: expected at least one seed"
+    return Cell(ok, len(seeds), surprises, tuple(failures), least, tuple(notes))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -187,19 +225,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"grid: scenario '{args.scenario}', seeds 0..{args.seeds - 1}; "
               "cells: successes/episodes (surprises)")
         print(f"  {'object':<8}" + "".join(f"{r:>16}" for r in robots))
-        total = done = 0
+        total = done = surprises = 0
         notes = []
+        clearances = []
         for obj in objects:
             row = f"  {obj.name:<8}"
             for r in robots:
                 cell = run_cell(obj, refs[r], range(args.seeds), args.scenario, folder)
                 total += cell.episodes
                 done += cell.successes
+                surprises += cell.surprises
                 row += f"{f'{cell.successes}/{cell.episodes} ({cell.surprises})':>16}"
                 notes += [f"  {obj.name} on {r}, {f}" for f in cell.failures]
+                notes += [f"  {obj.name} on {r}, surprise {n}" for n in cell.surprise_notes]
+                clearances.append((obj.name, r, cell.clearance))
             print(row, flush=True)
-    print(f"total: {done}/{total} episodes succeeded ({done / total:.0%}) in "
-          f"{time.perf_counter() - t0:.0f} s wall")
+    print(f"total: {done}/{total} episodes succeeded ({done / total:.0%}), {surprises} "
+          f"surprises, in {time.perf_counter() - t0:.0f} s wall")
+    print(f"least executed clearance per cell (issue 7 asks >= {MIN_CLEARANCE * 1000:.0f} mm):")
+    for name, r, c in clearances:
+        flag = "" if c.distance >= MIN_CLEARANCE else "  BELOW"
+        print(f"  {name:<8}{r:<12}{c.message()}{flag}")
     if args.verbose:
         print("\n".join(notes))
     return 0

@@ -31,6 +31,22 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
 1. **Close** toward the closed width at ``speed`` with a gentle closing force
    (5 N, at least twice ``contact_force``) until a tactile finger reads more
    than ``contact_force``.
+1b. **Centre on the first contact** (seed 002 eq. 11, :mod:`skills.centring`):
+   when one finger touches and the other does not, the hand moves along the
+   closing axis toward the touching finger at :data:`FOLLOW_SPEED` while the
+   fingers keep closing with no more than ``contact_force``: the touching
+   finger stays on its contact (the coupled fingers close as fast as the hand
+   moves away from it) and the other one comes to the object, which is gripped
+   where it stands. The hand stops when another finger touches (then 2), or
+   after the largest offset the grasp's opening leaves (half the opening less
+   the object's width, plus :data:`FOLLOW_SLACK`; then 2 pushes the rest).
+   Only at a planned grasp (the closing axis and the object's width are the
+   grasp's). Pushing the object to the middle with the closing force instead
+   tips a tall one about its far bottom edge: its face rises against the pad
+   and the pad's friction, locked in by the squeeze, presses it onto the
+   table, so the arm holds less of the hand's weight than a prediction with
+   the object a vision error away expects (issue 7's nominal wrist-force
+   surprises at the grasp of a post or a can).
 2. **Squeeze**: with one finger touching, the coupled fingers push the object
    toward the middle until the other touches too, with a force that ramps
    from the closing force to the squeeze over 0.5 s (a light object slides at
@@ -48,12 +64,14 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    blocked, or far heavier than believed); contact lost while squeezing.
 
 Signals: ``grasp_width`` (m), ``grip_force`` (mean tactile reading at the end,
-N), ``squeeze`` (the commanded squeeze, N per finger) and ``squeeze_needed``
-(the friction-cone minimum, N per finger; both recorded).
+N), ``squeeze`` (the commanded squeeze, N per finger), ``squeeze_needed``
+(the friction-cone minimum, N per finger) and ``centring`` (how far the hand
+moved in step 1b, m; the last three recorded).
 
 The parameter ``force`` keeps its shipped name (task format v1): it is the
 least squeeze, which the object's need raises. The seed's last step, opening
-again, is the ``release`` skill. The arm gets no command: it holds where it is.
+again, is the ``release`` skill. The arm gets a command only while centring
+(1b); otherwise it holds where it is.
 """
 
 from __future__ import annotations
@@ -73,6 +91,8 @@ from forethought.architecture.interfaces import (
 from forethought.architecture.interfaces.errors import did_you_mean
 from forethought.architecture.interfaces.geometry import object_half_extents
 from forethought.skills.base import Done, Skill
+from forethought.skills.centring import centring_shift, finger_sides
+from forethought.skills.commanders import CartesianLine
 from forethought.skills.context import arm_kinematics, gripper_of
 from forethought.skills.grasp_choice import (
     GRASP_CHOICES,
@@ -83,6 +103,7 @@ from forethought.skills.grasp_choice import (
 )
 from forethought.skills.grasp_planner import Grasp
 from forethought.skills.grip_force import SAFETY, Squeeze, contact_friction, squeeze_to_carry
+from forethought.skills.planning import max_step
 from forethought.skills.ports import HAND_PARAM
 from forethought.skills.sensors import NO_CONTACT, tactile
 
@@ -105,6 +126,10 @@ REGULATION_BAND = 0.5
 REGULATION_GAIN = 0.5
 #: Time (s) after every finger touched before regulating (the squeeze's step settles).
 REGULATION_DELAY = 0.1
+#: Centring on the first contact (step 1b): the hand's speed (m/s) along the closing axis, and
+#: the travel (m) allowed beyond the largest offset the grasp's opening leaves.
+FOLLOW_SPEED = 0.01
+FOLLOW_SLACK = 0.002
 #: Default largest acceleration (m/s²) of the held object the squeeze must withstand.
 CARRY_ACCELERATION = 3.0
 
@@ -139,6 +164,8 @@ class HapticGrasp(Skill):
             SignalSpec("squeeze", "recorded", "N", "commanded squeeze per finger"),
             SignalSpec("squeeze_needed", "recorded", "N",
                        "friction-cone minimum squeeze per finger for the carry"),
+            SignalSpec("centring", "recorded", "m",
+                       "how far the hand moved toward the first finger's contact"),
         ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
         timeout=10.0,
@@ -196,6 +223,8 @@ class HapticGrasp(Skill):
         self.contact_time = 0.0
         self.last_tactile = tactile(state, self.ctx.arm)
         self.started = False
+        self.centred = 0.0  # m, how far the hand followed the first contact (step 1b)
+        self.follow: CartesianLine | None = None
         # _choose set self.error if no grasp fits or the hand holds none it was asked for;
         # that reason comes first.
         try:
@@ -241,8 +270,18 @@ class HapticGrasp(Skill):
                     width=min(self.opening, g.max_width), speed=g.max_speed,
                     force=self.closing_force)})
             self.opening_until = None
+        if self.follow is not None:
+            others = np.delete(touch, self.follow_first)
+            if bool(np.any(others > self.contact_force)) or not self._follow_on(state):
+                self.follow = None  # centred (or as far as the grasp allows): squeeze
+                self.touch_time = state.time
+                return self._squeeze_step(state, touch)
+            return self._follow_step(state)
         if self.touch_time is None:
             if len(touch) and bool(np.any(touch > self.contact_force)):
+                if not bool(np.all(touch > self.contact_force)) and \
+                        self._start_follow(state, touch):
+                    return self._follow_step(state)
                 self.touch_time = state.time
                 return self._squeeze_step(state, touch)
             if self.started and gs.width < g.min_width + EMPTY_MARGIN:
@@ -256,6 +295,40 @@ class HapticGrasp(Skill):
             self.started = True
             return self._command(self.closing_force)
         return self._squeeze_step(state, touch)
+
+    def _start_follow(self, state: RobotState, touch: np.ndarray) -> bool:
+        """Begin step 1b (module docstring) at a planned grasp; False to squeeze at once."""
+        if self.grasp is None:
+            return False
+        arm = self.ctx.arm
+        kin = arm_kinematics(self.ctx)
+        q = np.asarray(state.arms[arm].q, dtype=float)
+        tip, r_tip = kin.fk(q)
+        first = self.follow_first = int(np.argmax(touch))
+        self.follow_dir = float(finger_sides(self.ctx.embodiment, arm)[first]) * r_tip[:, 1]
+        self.follow_from = tip
+        self.follow_start = state.time
+        self.follow_travel = centring_shift(self.grasp.opening, self.grasp.width) + FOLLOW_SLACK
+        self.follow = CartesianLine(arm, kin, q, tip, 1.0, self.ctx.control_dt,
+                                    max_step(self.ctx, kin))
+
+        self.deadline += self.follow_travel / FOLLOW_SPEED
+        return True
+
+    def _follow_on(self, state: RobotState) -> bool:
+        """Whether the hand may follow one more period (it has not gone its whole travel)."""
+        return (state.time - self.follow_start) * FOLLOW_SPEED < self.follow_travel - 1e-12
+
+    def _follow_step(self, state: RobotState) -> RobotCommand:
+        """Step 1b: the hand one period further toward the touching finger, fingers closing."""
+        line, arm, g = self.follow, self.ctx.arm, self.gripper
+        assert line is not None
+        travel = min((state.time - self.follow_start + self.ctx.control_dt) * FOLLOW_SPEED,
+                     self.follow_travel)
+        self.centred = travel
+        cmd = line.toward(self.follow_from + travel * self.follow_dir)
+        return RobotCommand(arms=dict(cmd.arms), grippers={arm: GripperCommand(
+            width=g.min_width, speed=max(self.speed, 1e-6), force=max(self.contact_force, 1e-6))})
 
     def _squeeze_step(self, state: RobotState, touch: np.ndarray) -> RobotCommand | Done:
         """Squeeze: bring the object to the middle, regulate on the tactile readings."""
@@ -288,9 +361,11 @@ class HapticGrasp(Skill):
             self._regulate(touch)
         if (state.time - self.contact_time >= GRIP_SETTLE - 1e-9
                 and bool(np.all(touch > 0.5 * self.squeeze))):
+            centred = (f", hand centred {self.centred * 1000:.1f} mm on the first contact"
+                       if self.centred > 0.0 else "")
             return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm, "
                                    f"squeeze {self.squeeze:.1f} N per finger (needs "
-                                   f"{self.need.needed:.2f} N)")
+                                   f"{self.need.needed:.2f} N){centred}")
         if state.time - self.contact_time >= GRIP_SETTLE + CENTRE_TIME:
             return Done("failure", f"{self.ctx.path}: haptic_grasp: the squeeze does not "
                                    f"reach {0.5 * self.squeeze:.1f} N on every finger "
@@ -310,7 +385,8 @@ class HapticGrasp(Skill):
     def signals(self) -> dict[str, Any]:
         out: dict[str, Any] = {"grip_force": float(np.mean(self.last_tactile))
                                if len(self.last_tactile) else 0.0,
-                               "squeeze": self.squeeze, "squeeze_needed": self.need.needed}
+                               "squeeze": self.squeeze, "squeeze_needed": self.need.needed,
+                               "centring": self.centred}
         if self.contact_width is not None:
             out["grasp_width"] = self.contact_width
         return out
