@@ -59,3 +59,20 @@ def test_a_cell_runs_episodes_in_physics(tmp_path) -> None:
     cell = grid.run_cell(grid.OBJECTS[0], "panda", [0], "nominal", tmp_path)
     assert cell.episodes == 1
     assert cell.successes == 1, cell.failures
+
+
+#: The seed of the grid test: the benchmark prints seeds 0..4; the skills were tuned on 0-1.
+GRID_SEED = 5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", grid.ROBOTS)
+@pytest.mark.parametrize("obj", grid.OBJECTS, ids=lambda o: o.name)
+def test_the_grid_cell_succeeds_without_surprise_and_keeps_its_clearance(
+        obj, robot: str, tmp_path) -> None:
+    """Issue 7's "Done when" per cell, nominal, one seed: success, 0 surprises, >= 1 cm."""
+    ref: str | Path = grid.far_panda_config(tmp_path) if robot == "panda_far" else robot
+    cell = grid.run_cell(obj, ref, [GRID_SEED], "nominal", tmp_path)
+    assert cell.successes == 1, cell.failures
+    assert cell.surprises == 0, cell.surprise_notes
+    assert cell.clearance.distance >= grid.MIN_CLEARANCE, cell.clearance.message()

@@ -55,13 +55,16 @@ def far_panda(tmp_path: Path) -> Path:
     return far_panda_config(tmp_path)
 
 
-#: Cases whose grasp still differs between belief and reality in the wrist force (and the
-#: tactile readings) by 5-9 N: the squeeze pushes the object, which stands off-centre between
-#: the fingers within the belief's noise, and the arm takes the strain in a way the
-#: prediction does not know. Open in issue 7 (grip force); any other surprise fails the test.
-KNOWN_GRASP_FORCE = "wrist force at the grasp: the squeeze pushes the object (issue 7)"
-KNOWN_SURPRISES = {(name, robot) for name in ("can", "post")
-                   for robot in ("panda", "iiwa_wsg50", "panda_far")}
+#: The case whose grasp still differs between belief and reality in the wrist force and the
+#: tactile readings: the can on the WSG-50 (seed 0). Since haptic_grasp centres the hand on
+#: the first contact (seed 002 eq. 11) the post and the can no longer tip on the Pandas; on
+#: the WSG-50 the can is left a fraction of a millimetre off-centre, the coupled fingers
+#: squeeze one pad 3-4 N harder than the other and the table's friction on the can holds
+#: the difference, which strains the arm sideways by 2.7 N with the opposite sign to the
+#: prediction's. Open in issue 7; any other surprise fails the test.
+KNOWN_GRASP_FORCE = ("lateral wrist force and tactile imbalance at the grasp: the finger "
+                     "coupling's squeeze of an object left off-centre (issue 7)")
+KNOWN_SURPRISES = {("can", "iiwa_wsg50")}
 
 
 def _grasp_force_only(surprises: list[Surprise]) -> bool:
