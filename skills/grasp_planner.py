@@ -183,6 +183,14 @@ def _depth(extent: float, lowest: float, geometry: GripperGeometry, margin: floa
     return s, geometry.palm_depth - (extent - s), overlap
 
 
+#: Clearance (m) a grasp keeps between the object and the palm, and between fingertips and
+#: table. Issue 7 asks for 1 cm in the executed motion; measured in PyBullet, the Panda
+#: hand's mesh comes 1.0 mm closer than its bounding box (the engine's collision margin),
+#: and a post put down slides up in the pads by about 1 mm (palm 7.9 mm from the post's top
+#: on the Panda, 9.2 mm on the WSG-50 with 1 cm planned), so 4 mm are added.
+CLEARANCE_MARGIN = 0.014
+
+
 def grasp_candidates(
     shape: str,
     size: Sequence[float],
@@ -193,7 +201,7 @@ def grasp_candidates(
     table_z: float = 0.0,
     approach: ApproachChoice = "auto",
     rotation_steps: int = 8,
-    margin: float = 0.01,
+    margin: float = CLEARANCE_MARGIN,
     min_overlap: float = 0.01,
 ) -> list[Grasp]:
     """Every grasp a parallel gripper of ``geometry`` can make on the object.

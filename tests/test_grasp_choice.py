@@ -16,6 +16,7 @@ from forethought.skills.grasp_choice import (
     grasp_at_hand,
     gripper_geometry,
 )
+from forethought.skills.grasp_planner import CLEARANCE_MARGIN
 from forethought.skills.kinematics import kinematics_for
 from forethought.skills.posture import solver_for
 
@@ -49,15 +50,17 @@ def test_a_post_is_grasped_where_the_palm_clears_it(robots) -> None:
     geo = gripper_geometry(g)
     c = choose_grasp(kin, g, POST, 0.0, "auto", home(kin), np.zeros(3))
     assert c.status == "ok" and c.grasp is not None and c.grasp.approach == "top"
-    # Panda: palm 39.0 mm behind the grasp point; the post's top 10 mm below the palm.
-    assert c.grasp.position[2] == pytest.approx(0.10 + 0.01 - geo.palm_depth, abs=1e-9)
-    assert c.grasp.position[2] + geo.palm_depth >= 0.10 + 0.01 - 1e-9
+    # Panda: palm 39.0 mm behind the grasp point; the post's top CLEARANCE_MARGIN below it.
+    assert c.grasp.position[2] == pytest.approx(0.10 + CLEARANCE_MARGIN - geo.palm_depth,
+                                                abs=1e-9)
+    assert c.grasp.position[2] + geo.palm_depth >= 0.10 + CLEARANCE_MARGIN - 1e-9
     assert c.grasp.opening == pytest.approx(0.04 + 2 * 0.01)
     assert c.grasp.approach_axis == pytest.approx([0.0, 0.0, -1.0])
-    # The same post on the iiwa's WSG-50 (palm 55 mm): the grasp goes 5 mm above the centre.
+    # The same post on the iiwa's WSG-50 (palm 55 mm): the grasp goes 9 mm above the centre.
     _, kin_i, g_i = robots["iiwa_wsg50"]
     ci = choose_grasp(kin_i, g_i, POST, 0.0, "auto", home(kin_i), np.zeros(3))
-    assert ci.grasp is not None and ci.grasp.position[2] == pytest.approx(0.055, abs=1e-9)
+    assert ci.grasp is not None
+    assert ci.grasp.position[2] == pytest.approx(0.10 + CLEARANCE_MARGIN - 0.055, abs=1e-9)
 
 
 def test_a_cube_is_grasped_at_its_centre_as_format_v1_assumed(robots) -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from forethought.skills.grasp_planner import (
+    CLEARANCE_MARGIN,
     Grasp,
     GripperGeometry,
     grasp_candidates,
@@ -67,13 +68,16 @@ def test_a_post_is_grasped_high_enough_for_the_palm_to_clear_its_top() -> None:
     for g in gs:
         top_z = 0.10
         palm_z = g.position[2] + PANDA.palm_depth
-        assert palm_z >= top_z + 0.01 - 1e-12
-        assert g.palm_clearance == pytest.approx(0.01)
-        assert g.position[2] == pytest.approx(0.065)
+        assert palm_z >= top_z + CLEARANCE_MARGIN - 1e-12
+        assert g.palm_clearance == pytest.approx(CLEARANCE_MARGIN)
+        assert g.position[2] == pytest.approx(0.055 + CLEARANCE_MARGIN)
         assert g.overlap >= 0.01
     # The WSG-50's longer fingers reach deeper: nearer the centre of mass.
     wsg = top(grasp_candidates("box", (0.04, 0.04, 0.10), (0.2, 0.1, 0.05), UP, WSG))
-    assert wsg[0].position[2] == pytest.approx(0.05) and wsg[0].com_offset == pytest.approx(0.0)
+    rise = max(0.0, 0.05 + CLEARANCE_MARGIN - WSG.palm_depth)
+    assert wsg[0].position[2] == pytest.approx(0.05 + rise)
+    assert wsg[0].position[2] < gs[0].position[2]
+    assert wsg[0].com_offset == pytest.approx(rise)
 
 
 def test_the_top_grasp_matches_reachs_rotation_convention() -> None:

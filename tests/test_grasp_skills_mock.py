@@ -18,6 +18,7 @@ from forethought.architecture.interfaces.mock_robot import MockRobot
 from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
+from forethought.skills.grasp_planner import CLEARANCE_MARGIN
 from forethought.skills.kinematics import kinematics_for
 
 
@@ -59,11 +60,13 @@ def test_reach_goes_where_the_fingers_fit_a_post(emb, kin):
                      robot).outcome == "success"
     palm = emb.gripper_of("arm").palm_depth
     assert palm is not None
-    np.testing.assert_allclose(tip(kin, robot), [0.1, 0.0, 0.11 - palm + 0.12], atol=2e-3)
+    np.testing.assert_allclose(tip(kin, robot), [0.1, 0.0, 0.10 + CLEARANCE_MARGIN - palm + 0.12],
+                               atol=2e-3)
     res = run_skill(make(emb, kin, world, "reach", target="post"), robot)
     assert res.outcome == "success", res.message
-    # Grasp point 2.1 cm above the post's centre: the palm stays 1 cm above its top.
-    np.testing.assert_allclose(tip(kin, robot), [0.1, 0.0, 0.11 - palm], atol=2e-3)
+    # Grasp point 2.5 cm above the post's centre: the palm stays CLEARANCE_MARGIN above its top.
+    np.testing.assert_allclose(tip(kin, robot), [0.1, 0.0, 0.10 + CLEARANCE_MARGIN - palm],
+                               atol=2e-3)
     # The gripper, closed to 2 cm, opens to the grasp's opening (4 cm + 1 cm each side) first.
     robot.object_width = None  # nothing between the fingers while they move to 2 cm
     robot.step(RobotCommand(grippers={"arm": GripperCommand(width=0.02, speed=0.1, force=5.0)}),
