@@ -37,7 +37,8 @@ CONTRACT = {
         "safety": ("float", "", 2.0, 1.0), "carry_acceleration": ("float", "m/s^2", 3.0, 0.0),
         "hand": ("hand", "", "primary", None)}, {
         "grasp_width": ("width", "m"), "grip_force": ("tactile", "N"),
-        "squeeze": ("recorded", "N"), "squeeze_needed": ("recorded", "N")}),
+        "squeeze": ("recorded", "N"), "squeeze_needed": ("recorded", "N"),
+        "centring": ("recorded", "m")}),
     "lift": (("success", "failure"), {"arms>=1"}, {
         "object": ("object", "", REQUIRED, None), "height": ("float", "m", 0.15, None),
         "duration": ("float", "s", 1.5, None), "hand": ("hand", "", "primary", None)}, {
