@@ -33,6 +33,7 @@ from __future__ import annotations
 import time
 from collections.abc import Hashable, Sequence
 from dataclasses import replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -41,11 +42,15 @@ from forethought.skills.collision import ArmSpheres, Hit, Obstacle, closest_hit,
 from forethought.skills.kinematics import ArmKinematics
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 from forethought.skills.posture import (
-    _IPOPT_OPTIONS,
     BOUNCE_SAMPLES,
+    SQP_PA_OPTIONS,
+    SQP_PB_OPTIONS,
+    NlpPair,
     PostureResult,
+    gauss_newton_hessian,
+    pose_constraints,
+    sample_bounds,
     solver_for,
-    symbolic_frames,
     symbolic_joints,
 )
 
@@ -99,14 +104,12 @@ def _obstacle_g(centers: list[ca.SX], radii: np.ndarray, par: ca.SX, margin: ca.
     return g
 
 
-def _sphere_centers(kin: ArmKinematics, spheres: ArmSpheres, q: ca.SX) -> list[ca.SX]:
-    rot, pos = symbolic_joints(kin, q)
-    return [pos[int(j)] + rot[int(j)] @ ca.SX(c)
-            for j, c in zip(spheres.joint_ids, spheres.local, strict=True)]
-
-
 class AvoidingSolver:
-    """Pa (eq. 6-10 with 9) and Pb (eq. 11-15 with 13) for one arm and obstacle count."""
+    """Pa (eq. 6-10 with 9) and Pb (eq. 11-15 with 13) for one arm and obstacle count.
+
+    Each is an :class:`~skills.posture.NlpPair` (casadi's SQP, IPOPT when it fails),
+    built once; ``build_time`` (s) is what building both took.
+    """
 
     def __init__(self, kin: ArmKinematics, spheres: ArmSpheres, n_shapes: int,
                  n_points: int) -> None:
@@ -121,38 +124,37 @@ class AvoidingSolver:
         par = ca.SX.sym("par", n + 13 + n_obs)
         th0, pt, rd = par[:n], par[n:n + 3], ca.reshape(par[n + 3:n + 12], 3, 3)
         margin, obs = par[n + 12], par[n + 13:]
-        (p_tip, r_tip), = symbolic_frames(kin, x, [kin.arm.tip_frame])
-        xd, yd, zd = rd[:, 0], rd[:, 1], rd[:, 2]
-        xa, za = r_tip[:, 0], r_tip[:, 2]
-        cs = _sphere_centers(kin, spheres, x)
-        g = [p_tip - pt, ca.dot(za, xd), ca.dot(za, yd), ca.dot(xa, yd), ca.dot(za, zd),
-             ca.dot(xa, xd)]
+        rot, pos = symbolic_joints(kin, x)
+        (p_tip, r_tip), = _frames(kin, rot, pos, [kin.arm.tip_frame])
+        cs = _centers(spheres, rot, pos)
+        g = pose_constraints(p_tip, r_tip, pt, rd)
         g += [cs[i][2] - float(spheres.radii[i]) - margin for i in self.arm_idx]
         # Eq. 9 for the arm's spheres; the gripper's are fixed by the tip pose (eq. 7-8).
         g += _obstacle_g([cs[i] for i in self.arm_idx], spheres.radii[self.arm_idx], obs,
                          margin, n_shapes, n_points)
-        self._pa = ca.nlpsol("avoid_pa", "ipopt", {"x": x, "p": par, "f": ca.sumsqr(x - th0),
-                                                    "g": ca.vertcat(*g)}, _IPOPT_OPTIONS)
-        self._n_pa_obs = len(g) - 8
-        # ---- Pb: theta0, thetaf, margin, obstacles
+        self._pa = NlpPair("avoid_pa", {"x": x, "p": par, "f": ca.sumsqr(x - th0),
+                                        "g": ca.vertcat(*g)}, SQP_PA_OPTIONS)
+        # ---- Pb: theta0, thetaf, margin, obstacles; eq. 12 is folded into the bounds.
         parb = ca.SX.sym("parb", 2 * n + 1 + n_obs)
         b0, bf, mb, obsb = parb[:n], parb[n:2 * n], parb[2 * n], parb[2 * n + 1:]
         taus = np.arange(1, BOUNCE_SAMPLES + 1) / (BOUNCE_SAMPLES + 1)
         s, _, _ = minimum_jerk_shape(taus)
         b, _, _ = bounce_shape(taus)
-        gz, gq, gt, go = [], [], [], []
+        self.bounce_s, self.bounce_b = s, b
+        gz, gt, go = [], [], []
         for i, (si, bi) in enumerate(zip(s, b, strict=True)):
             qi = b0 + (bf - b0) * float(si) + (x - b0) * float(bi)
-            gz += [p[2] for p, _ in symbolic_frames(kin, qi, kin.clearance_frames)]
-            gq.append(qi)
+            rot_i, pos_i = symbolic_joints(kin, qi)  # once per sample, for frames and spheres
+            gz += [p[2] for p, _ in _frames(kin, rot_i, pos_i, kin.clearance_frames)]
             if i % OBSTACLE_STRIDE == OBSTACLE_STRIDE - 1:
-                ci = _sphere_centers(kin, spheres, qi)
+                ci = _centers(spheres, rot_i, pos_i)
                 gt += [ci[k][2] - float(spheres.radii[k]) - mb for k in self.arm_idx]
                 go += _obstacle_g(ci, spheres.radii, obsb, mb, n_shapes, n_points)
-        self._pb = ca.nlpsol("avoid_pb", "ipopt",
-                             {"x": x, "p": parb, "f": ca.sumsqr(x - b0),
-                              "g": ca.vertcat(*gz, *gq, *gt, *go)}, _IPOPT_OPTIONS)
-        self._pb_sizes = (len(gz), len(gq) * n, len(gt), len(go))
+        gb = ca.vertcat(*gz, *gt, *go)
+        self._pb = NlpPair("avoid_pb", {"x": x, "p": parb, "f": ca.sumsqr(x - b0), "g": gb},
+                           dict(SQP_PB_OPTIONS,
+                                hess_lag=gauss_newton_hessian(x, parb, gb.shape[0])))
+        self._pb_sizes = (len(gz), len(gt), len(go))
         self.build_time = time.perf_counter() - t0
 
     def _obstacle_bounds(self, m: int, table_z: float) -> np.ndarray:
@@ -179,18 +181,25 @@ class AvoidingSolver:
         ubg = np.concatenate([np.zeros(6), [1.5, 1.5], np.full(lo.shape, np.inf)])
         x0 = th0 if guess is None else np.clip(np.asarray(guess, dtype=float), kin.lower,
                                                kin.upper)
-        t0 = time.perf_counter()
-        sol = self._pa(x0=x0, p=par, lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
-        elapsed = time.perf_counter() - t0
         base = solver_for(kin)
+
+        def holds(sol: dict[str, Any]) -> bool:
+            q = base._clip(np.asarray(sol["x"]).reshape(-1))
+            ep, er = base._pose_errors(q, pt, rd, True)
+            viol = float(np.max(lbg[8:] - np.asarray(sol["g"]).reshape(-1)[8:], initial=0.0))
+            return ep <= position_tol and er <= rotation_tol and viol <= 1e-6
+
+        t0 = time.perf_counter()
+        sol, method, _ = self._pa.solve(holds, x0=x0, p=par, lbx=kin.lower, ubx=kin.upper,
+                                        lbg=lbg, ubg=ubg)
+        elapsed = time.perf_counter() - t0
         q = base._clip(np.asarray(sol["x"]).reshape(-1))
         ep, er = base._pose_errors(q, pt, rd, True)
         ok = ep <= position_tol and er <= rotation_tol
-        status = self._pa.stats().get("return_status", "?")
-        msg = "" if ok else (f"IPOPT did not find a collision-free final posture ({status}; "
-                             f"tip error {ep * 1000:.1f} mm, {er:.3f} rad)")
-        return PostureResult(q, ok, "ipopt", ep, er, elapsed, msg,
-                             extra={"iterations": float(self._pa.stats().get("iter_count", 0))})
+        msg = "" if ok else (f"no solver found a collision-free final posture "
+                             f"({self._pa.status}; tip error {ep * 1000:.1f} mm, {er:.3f} rad)")
+        return PostureResult(q, ok, method, ep, er, elapsed, msg,
+                             extra={"iterations": float(self._pa.iterations)})
 
     def bounce_posture(self, theta0: np.ndarray, thetaf: np.ndarray, min_heights: np.ndarray,
                        guess: np.ndarray, shapes: Sequence[Obstacle],
@@ -207,23 +216,40 @@ class AvoidingSolver:
         lo = self._obstacle_bounds(len(self.spheres), table_z)
         # g holds the table rows of every sample, then the obstacle rows of every sample.
         n_t = len(self.arm_idx)
-        lo_t = np.full(n_t * count, table_z)
-        lo_o = np.tile(lo[n_t:], count)
-        lbg = np.concatenate([np.tile(heights, BOUNCE_SAMPLES), np.tile(kin.lower, BOUNCE_SAMPLES),
-                              lo_t, lo_o])
-        ubg = np.concatenate([np.full(k * BOUNCE_SAMPLES, np.inf),
-                              np.tile(kin.upper, BOUNCE_SAMPLES),
-                              np.full(lo_t.size + lo_o.size, np.inf)])
+        lbg = np.concatenate([np.tile(heights, BOUNCE_SAMPLES), np.full(n_t * count, table_z),
+                              np.tile(lo[n_t:], count)])
+        lbx, ubx = sample_bounds(th0, thf, kin.lower, kin.upper, self.bounce_s, self.bounce_b)
         par = np.concatenate([th0, thf, [margin], _pack(shapes, points)])
+
+        def holds(sol: dict[str, Any]) -> bool:
+            return bool(np.min(np.asarray(sol["g"]).reshape(-1) - lbg) >= -1e-6)
+
         t0 = time.perf_counter()
-        sol = self._pb(x0=np.clip(guess, kin.lower, kin.upper), p=par, lbx=kin.lower,
-                       ubx=kin.upper, lbg=lbg, ubg=ubg)
+        sol, method, solved = self._pb.solve(
+            holds, x0=np.clip(guess, lbx, ubx), p=par, lbx=lbx, ubx=ubx, lbg=lbg,
+            ubg=np.full(lbg.shape, np.inf))
         elapsed = time.perf_counter() - t0
-        q = np.clip(np.asarray(sol["x"]).reshape(-1), kin.lower, kin.upper)
-        ok = bool(self._pb.stats().get("success", False))
-        msg = "" if ok else (f"IPOPT did not find a collision-free bounce posture "
-                             f"({self._pb.stats().get('return_status', '?')})")
-        return PostureResult(q, ok, "ipopt", solve_time=elapsed, message=msg)
+        q = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
+        msg = "" if solved else (f"no solver found a collision-free bounce posture "
+                                 f"({self._pb.status})")
+        return PostureResult(q, solved, method, solve_time=elapsed, message=msg)
+
+
+def _frames(kin: ArmKinematics, rot: list[ca.SX], pos: list[ca.SX],
+            frames: Sequence[str]) -> list[tuple[ca.SX, ca.SX]]:
+    """World (position, rotation) of ``frames`` from the joints' world poses ``rot``, ``pos``."""
+    out = []
+    for f in frames:
+        frame = kin.model.frames[kin.frame_id(f)]
+        j = frame.parentJoint
+        out.append((pos[j] + rot[j] @ ca.SX(frame.placement.translation),
+                    rot[j] @ ca.SX(frame.placement.rotation)))
+    return out
+
+
+def _centers(spheres: ArmSpheres, rot: list[ca.SX], pos: list[ca.SX]) -> list[ca.SX]:
+    return [pos[int(j)] + rot[int(j)] @ ca.SX(c)
+            for j, c in zip(spheres.joint_ids, spheres.local, strict=True)]
 
 
 #: Obstacles whose exact clearance at the unconstrained posture is below the margin plus this
@@ -274,7 +300,7 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
     if not res.success:
         # Name what the posture nearest the start would hit, not the solver's tip error.
         res = replace(res, q=base.q, message=f"no final posture keeps {margin * 1000:.0f} mm "
-                                             f"clear (IPOPT: "
+                                             f"clear ("
                                              f"{_pa_status(solver)}): {first.message()}")
         return _with(res, first, 1.0, time.perf_counter() - t0), first
     if hit is not None and hit.clearance < margin - 1e-3:
@@ -284,8 +310,8 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
 
 
 def _pa_status(solver: AvoidingSolver) -> str:
-    """IPOPT's return status of the solver's last Pa solve."""
-    return str(solver._pa.stats().get("return_status", "?"))
+    """The solvers' return status of the solver's last Pa solve."""
+    return solver._pa.status
 
 
 def _with(res: PostureResult, hit: Hit | None, constrained: float,

@@ -37,8 +37,11 @@ once per arm and process (:func:`solver_for`); IPOPT's output is silenced.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import time
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,6 +62,106 @@ _IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.acceptable_tol": 1e-6,
     "ipopt.mu_strategy": "adaptive",
 }
+
+_SQP_QUIET: dict[str, Any] = {
+    "print_time": 0, "print_header": False, "print_iteration": False, "print_status": False,
+    "error_on_fail": False, "max_iter": 100,
+}
+#: Pa: casadi's SQP with the exact Hessian of the Lagrangian, reflected to positive definite
+#: where the constraint curvature makes it indefinite, and the active-set QP solver qrqp.
+#: IPOPT spends about 1 ms per iteration on its own bookkeeping for these 7-variable
+#: programs (10-17 ms a solve, measured); this SQP solves the same program in 1-2 ms.
+SQP_PA_OPTIONS: dict[str, Any] = dict(
+    _SQP_QUIET, qpsol="qrqp", convexify_strategy="eigen-reflect",
+    qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
+                   "error_on_fail": False})
+#: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
+#: of the many sample constraints is left out; it costs more to evaluate than the
+#: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of
+#: inequality rows on 7 variables in far less time than qrqp (seconds there, measured).
+SQP_PB_OPTIONS: dict[str, Any] = dict(
+    _SQP_QUIET, qpsol="qpoases",
+    qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
+
+
+def gauss_newton_hessian(x: ca.SX, par: ca.SX, n_g: int) -> ca.Function:
+    """The Hessian of the Lagrangian of ``min |x - θ0|²`` without the constraints' curvature.
+
+    ``σ·2I`` (upper triangle), with the inputs casadi's ``hess_lag`` option expects.
+    """
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", n_g)
+    h = ca.triu(2.0 * lam_f * ca.SX.eye(x.shape[0]))
+    return ca.Function("nlp_hess_l", [x, par, lam_f, lam_g], [h],
+                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+
+class NlpPair:
+    """One program solved by casadi's SQP first and by IPOPT when the SQP fails.
+
+    Both are built once (``nlp`` as for ``casadi.nlpsol``); :meth:`solve` returns
+    the solution and the name of the solver that produced it. ``accept`` decides
+    whether the SQP's answer stands (it must also report success).
+    """
+
+    def __init__(self, name: str, nlp: dict[str, ca.SX], sqp_options: dict[str, Any]) -> None:
+        with _quiet_stdout():  # qpOASES prints its licence banner when a QP is created
+            self.sqp = ca.nlpsol(name + "_sqp", "sqpmethod", nlp, sqp_options)
+        self.ipopt = ca.nlpsol(name + "_ipopt", "ipopt", nlp, _IPOPT_OPTIONS)
+        self.status = ""
+        self.iterations = 0
+
+    def solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
+        """(solution, "sqp" or "ipopt", whether the solver reported success)."""
+        sol = self.sqp(**args)
+        st = self.sqp.stats()
+        self.status = str(st.get("return_status", "?"))
+        self.iterations = int(st.get("iter_count", 0))
+        if bool(st.get("success", False)) and accept(sol):
+            return sol, "sqp", True
+        sol = self.ipopt(**args)
+        st = self.ipopt.stats()
+        self.status = f"SQP: {self.status}; IPOPT: {st.get('return_status', '?')}"
+        self.iterations += int(st.get("iter_count", 0))
+        return sol, "ipopt", bool(st.get("success", False))
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Send the process's file descriptor 1 to /dev/null meanwhile (C libraries print there)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def sample_bounds(theta0: np.ndarray, thetaf: np.ndarray, lower: np.ndarray,
+                  upper: np.ndarray, s: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on θb (n,) rad equivalent to eq. 12 at the samples together with eq. 15.
+
+    At sample ``i`` joint ``k`` is ``θ0 + (θf − θ0) s_i + (θb − θ0) b_i`` (seed 000 eq.
+    3-5), affine in θb,k alone with slope ``b_i > 0``, so ``lower ≤ θ(t_i) ≤ upper``
+    is an interval of θb,k; their intersection with ``lower ≤ θb ≤ upper`` (eq. 15)
+    is the same feasible set as the 2·n·len(s) rows, as two bounds per joint. It
+    always contains θ0 (the direct movement stays within the limits).
+
+    Parameters
+    ----------
+    theta0, thetaf, lower, upper : (n,) arrays, rad
+    s, b : (m,) arrays
+        The minimum-jerk and bounce shapes at the interior samples (``b > 0``).
+    """
+    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    for si, bi in zip(s, b, strict=True):
+        at_zero = theta0 + (thetaf - theta0) * si - theta0 * bi
+        lo = np.maximum(lo, (lower - at_zero) / bi)
+        hi = np.minimum(hi, (upper - at_zero) / bi)
+    return lo, np.maximum(hi, lo)
+
 
 #: Interior samples of the trajectory at which Pb checks the table (seed 000, t_i of eq. 13-14).
 BOUNCE_SAMPLES = 20
@@ -145,7 +248,8 @@ def symbolic_frames(
 class PostureResult:
     """A solved posture: ``q`` (n,) rad, errors of the tip (m, rad), how it was found.
 
-    ``method`` is ``"ipopt"`` or ``"dls"`` (the fallback); ``success`` says
+    ``method`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"`` (both failed);
+    ``success`` says
     whether the constraints hold within the tolerances; ``message`` says why not.
     """
 
@@ -170,7 +274,12 @@ def grasp_rotation(yaw: float) -> np.ndarray:
 
 
 class PostureSolver:
-    """IPOPT solvers of Pa and Pb for one arm (build with :func:`solver_for`, which caches)."""
+    """Solvers of Pa and Pb for one arm (build with :func:`solver_for`, which caches).
+
+    Each program is built once as an SQP (:data:`SQP_PA_OPTIONS`,
+    :data:`SQP_PB_OPTIONS`) with IPOPT as its fallback (:class:`NlpPair`);
+    ``build_time`` (s) is what building them took.
+    """
 
     def __init__(self, kin: ArmKinematics) -> None:
         t0 = time.perf_counter()
@@ -183,31 +292,26 @@ class PostureSolver:
         par = ca.SX.sym("par", n + 12)
         th0, pt = par[:n], par[n:n + 3]
         rd = ca.reshape(par[n + 3:], 3, 3)
-        xd, yd, zd = rd[:, 0], rd[:, 1], rd[:, 2]
-        xa, za = r_tip[:, 0], r_tip[:, 2]
-        g = ca.vertcat(p_tip - pt, ca.dot(za, xd), ca.dot(za, yd), ca.dot(xa, yd),
-                       ca.dot(za, zd), ca.dot(xa, xd))
+        g = ca.vertcat(*pose_constraints(p_tip, r_tip, pt, rd))
         cost = ca.sumsqr(x - th0)
-        self._pa = ca.nlpsol("posture_pa", "ipopt", {"x": x, "p": par, "f": cost, "g": g},
-                             _IPOPT_OPTIONS)
-        # ---- Pb: parameters theta0 (n), thetaf (n); constraints per interior sample
+        self._pa = NlpPair("posture_pa", {"x": x, "p": par, "f": cost, "g": g}, SQP_PA_OPTIONS)
+        # ---- Pb: parameters theta0 (n), thetaf (n); the table rows of every interior sample.
+        # Eq. 12 (joint limits at the samples) is folded into the bounds (sample_bounds).
         parb = ca.SX.sym("parb", 2 * n)
         b0, bf = parb[:n], parb[n:]
         taus = np.arange(1, BOUNCE_SAMPLES + 1) / (BOUNCE_SAMPLES + 1)
         s, _, _ = minimum_jerk_shape(taus)
         b, _, _ = bounce_shape(taus)
-        gb_z, gb_q = [], []
+        gb_z = []
         for si, bi in zip(s, b, strict=True):
             qi = b0 + (bf - b0) * float(si) + (x - b0) * float(bi)
-            pts = symbolic_frames(kin, qi, kin.clearance_frames)
-            gb_z += [p[2] for p, _ in pts]
-            gb_q.append(qi)
-        self._pb = ca.nlpsol(
-            "posture_pb", "ipopt",
-            {"x": x, "p": parb, "f": ca.sumsqr(x - b0), "g": ca.vertcat(*gb_z, *gb_q)},
-            _IPOPT_OPTIONS,
-        )
+            gb_z += [p[2] for p, _ in symbolic_frames(kin, qi, kin.clearance_frames)]
+        self._pb = NlpPair("posture_pb", {"x": x, "p": parb, "f": ca.sumsqr(x - b0),
+                                          "g": ca.vertcat(*gb_z)},
+                           dict(SQP_PB_OPTIONS,
+                                hess_lag=gauss_newton_hessian(x, parb, len(gb_z))))
         self.bounce_taus = taus
+        self.bounce_s, self.bounce_b = s, b
         self._n_points = len(kin.clearance_frames)
         self.build_time = time.perf_counter() - t0
 
@@ -224,7 +328,7 @@ class PostureSolver:
         position_tol: float = 1e-3,
         rotation_tol: float = 1e-2,
     ) -> PostureResult:
-        """Solve Pa from ``theta0`` for a tip pose; fall back to DLS IK if IPOPT fails.
+        """Solve Pa from ``theta0`` for a tip pose; fall back to DLS IK if the solvers fail.
 
         Parameters
         ----------
@@ -237,13 +341,14 @@ class PostureSolver:
         symmetric : bool
             Accept the tip rotated by π about its z axis (a parallel gripper).
         guess : (n,) array_like, optional
-            Initial point for IPOPT (a warm start); ``theta0`` by default.
+            Initial point of the solver (a warm start); ``theta0`` by default.
         position_tol, rotation_tol : float
             Errors (m, rad) up to which the result counts as success.
 
         Returns
         -------
         PostureResult
+            ``method`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``.
         """
         kin = self.kin
         th0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
@@ -254,15 +359,22 @@ class PostureSolver:
         ubg = np.array([0.0] * 6 + [1.5, 1.5])
         x0 = th0 if guess is None else np.clip(np.asarray(guess, dtype=float),
                                                kin.lower, kin.upper)
+
+        def holds(sol: dict[str, Any]) -> bool:
+            q = self._clip(np.asarray(sol["x"]).reshape(-1))
+            ep, er = self._pose_errors(q, pt, rd, symmetric)
+            return ep <= position_tol and er <= rotation_tol
+
         t0 = time.perf_counter()
-        sol = self._pa(x0=x0, p=par, lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
+        sol, method, _ = self._pa.solve(holds, x0=x0, p=par, lbx=kin.lower, ubx=kin.upper,
+                                        lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
-        status = self._pa.stats().get("return_status", "?")
+        status = self._pa.status
         q = self._clip(np.asarray(sol["x"]).reshape(-1))
         ep, er = self._pose_errors(q, pt, rd, symmetric)
         if ep <= position_tol and er <= rotation_tol and self._within_limits(q):
-            return PostureResult(q, True, "ipopt", ep, er, elapsed,
-                                 extra={"iterations": float(self._pa.stats().get("iter_count", 0))})
+            return PostureResult(q, True, method, ep, er, elapsed,
+                                 extra={"iterations": float(self._pa.iterations)})
         # Fallback: DLS from theta0 toward the nearer of the two symmetric rotations.
         t1 = time.perf_counter()
         targets = [rd, rd @ np.diag([-1.0, -1.0, 1.0])] if symmetric else [rd]
@@ -277,8 +389,8 @@ class PostureSolver:
         ok = best.position_error <= position_tol and best.rotation_error <= rotation_tol
         dls = ("did" if ok else f"did not either (tip error "
                f"{best.position_error * 1000:.1f} mm, {best.rotation_error:.3f} rad)")
-        msg = (f"IPOPT did not solve the final posture ({status}; tip error {ep * 1000:.1f} mm, "
-               f"{er:.3f} rad); damped least squares {dls}")
+        msg = (f"the solvers did not solve the final posture ({status}; tip error "
+               f"{ep * 1000:.1f} mm, {er:.3f} rad); damped least squares {dls}")
         return PostureResult(best.q, ok, "dls", best.position_error, best.rotation_error,
                              elapsed, msg)
 
@@ -291,7 +403,7 @@ class PostureSolver:
         return float(np.linalg.norm(p - pt)), er
 
     def _clip(self, q: np.ndarray) -> np.ndarray:
-        """IPOPT's ``x`` (n,) rad clipped to the joint limits.
+        """The solver's ``x`` (n,) rad clipped to the joint limits.
 
         IPOPT relaxes every bound by its ``bound_relax_factor`` (1e-8 by default),
         so a posture at a joint limit comes back up to about 3e-8 rad beyond it,
@@ -335,21 +447,33 @@ class PostureSolver:
             raise ValueError(f"min_heights: expected shape ({self._n_points},), "
                              f"got {heights.shape}")
         m = BOUNCE_SAMPLES
-        lbg = np.concatenate([np.tile(heights, m), np.tile(kin.lower, m)])
-        ubg = np.concatenate([np.full(self._n_points * m, np.inf), np.tile(kin.upper, m)])
+        lbg = np.tile(heights, m)
+        lbx, ubx = sample_bounds(th0, thf, kin.lower, kin.upper, self.bounce_s, self.bounce_b)
+
+        def holds(sol: dict[str, Any]) -> bool:
+            return bool(np.min(np.asarray(sol["g"]).reshape(-1) - lbg) >= -1e-6)
+
         t0 = time.perf_counter()
-        sol = self._pb(x0=np.clip(guess, kin.lower, kin.upper), p=np.concatenate([th0, thf]),
-                       lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
+        sol, method, solved = self._pb.solve(
+            holds, x0=np.clip(guess, lbx, ubx), p=np.concatenate([th0, thf]), lbx=lbx, ubx=ubx,
+            lbg=lbg, ubg=np.full(lbg.shape, np.inf))
         elapsed = time.perf_counter() - t0
-        q = self._clip(np.asarray(sol["x"]).reshape(-1))
-        gz = np.asarray(sol["g"]).reshape(-1)[: self._n_points * m]
-        margin = float(np.min(gz - np.tile(heights, m)))
-        ok = bool(self._pb.stats().get("success", False)) and margin >= -1e-4
-        msg = "" if ok else (f"IPOPT did not find a bounce posture "
-                             f"({self._pb.stats().get('return_status', '?')}; "
+        q = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
+        gz = np.asarray(sol["g"]).reshape(-1)
+        margin = float(np.min(gz - lbg))
+        ok = solved and margin >= -1e-4
+        msg = "" if ok else (f"no solver found a bounce posture ({self._pb.status}; "
                              f"lowest clearance {margin * 1000:.1f} mm)")
-        return PostureResult(q, ok, "ipopt", solve_time=elapsed, message=msg,
+        return PostureResult(q, ok, method, solve_time=elapsed, message=msg,
                              extra={"clearance": margin})
+
+
+def pose_constraints(p_tip: ca.SX, r_tip: ca.SX, pt: ca.SX, rd: ca.SX) -> list[ca.SX]:
+    """Rows of eq. 7-8 (module docstring): 3 position, 3 orientation equalities, 2 branches."""
+    xd, yd, zd = rd[:, 0], rd[:, 1], rd[:, 2]
+    xa, za = r_tip[:, 0], r_tip[:, 2]
+    return [p_tip - pt, ca.dot(za, xd), ca.dot(za, yd), ca.dot(xa, yd), ca.dot(za, zd),
+            ca.dot(xa, xd)]
 
 
 _SOLVERS: dict[Hashable, PostureSolver] = {}

@@ -11,7 +11,7 @@ from skills_support import panda, random_q
 from forethought.skills.kinematics import kinematics_for
 from forethought.skills.motion import JointTrajectory
 from forethought.skills.planning import clearance_bounds, path_clearance
-from forethought.skills.posture import grasp_rotation, solver_for, symbolic_frames
+from forethought.skills.posture import grasp_rotation, sample_bounds, solver_for, symbolic_frames
 
 
 @pytest.fixture(scope="module")
@@ -66,12 +66,12 @@ def test_final_posture_reaches_targets_within_limits(emb, kin, solver):
         rot = grasp_rotation(rng.uniform(-1.0, 1.0))
         res = solver.final_posture(q0, target, rot, symmetric=False)
         times.append(res.solve_time)
-        assert res.success and res.method == "ipopt", res.message
+        assert res.success and res.method == "sqp", res.message
         p, r = kin.fk(res.q)
         assert np.linalg.norm(p - target) < 1e-3
         np.testing.assert_allclose(r, rot, atol=1e-3)
         assert np.all(res.q >= kin.lower - 1e-7) and np.all(res.q <= kin.upper + 1e-7)
-    print(f"\nIPOPT final posture (Pa): median {np.median(times) * 1e3:.2f} ms, "
+    print(f"\nSQP final posture (Pa): median {np.median(times) * 1e3:.2f} ms, "
           f"max {np.max(times) * 1e3:.2f} ms over {len(times)} solves")
 
 
@@ -111,7 +111,7 @@ def test_unreachable_target_reports_failure_honestly(emb, solver):
     res = solver.final_posture(q0, np.array([1.5, 0.0, 0.1]), grasp_rotation(0.0))
     assert not res.success
     assert res.method == "dls"
-    assert "IPOPT did not solve" in res.message and "did not either" in res.message
+    assert "the solvers did not solve" in res.message and "did not either" in res.message
 
 
 def test_bounce_posture_clears_the_table(emb, kin, solver):
@@ -127,7 +127,7 @@ def test_bounce_posture_clears_the_table(emb, kin, solver):
     assert np.all(pb.q >= kin.lower) and np.all(pb.q <= kin.upper)
     bounced = path_clearance(kin, JointTrajectory(start, goal, 2.0, pb.q), bounds, 201)
     assert bounced > -1e-3
-    print(f"\nIPOPT bounce posture (Pb): {pb.solve_time * 1e3:.1f} ms, clearance "
+    print(f"\n{pb.method} bounce posture (Pb): {pb.solve_time * 1e3:.1f} ms, clearance "
           f"{direct * 1e3:.0f} mm -> {bounced * 1e3:.1f} mm")
     with pytest.raises(ValueError, match="min_heights"):
         solver.bounce_posture(start, goal, np.zeros(1), start)
@@ -135,3 +135,47 @@ def test_bounce_posture_clears_the_table(emb, kin, solver):
 
 def test_solver_is_built_once_per_arm(kin, solver):
     assert solver_for(kin) is solver
+
+
+def test_sqp_and_ipopt_solve_the_same_program(emb, kin, solver):
+    """The fast SQP is Pa itself: where both converge, IPOPT finds the same optimum (eq. 6)."""
+    rng = np.random.default_rng(11)
+    q0 = np.array(emb.arm("arm").home)
+    lbg, ubg = np.array([0.0] * 6 + [0.0, -1.5]), np.array([0.0] * 6 + [1.5, 1.5])
+    same = 0
+    for _ in range(15):
+        target = np.array([0.1, 0.0, 0.08]) + rng.uniform(-0.15, 0.15, 3)
+        target[2] = max(target[2], 0.03)
+        rot = grasp_rotation(rng.uniform(-np.pi, np.pi))
+        par = np.concatenate([q0, target, rot.reshape(-1, order="F")])
+        args = dict(x0=q0, p=par, lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
+        a, b = solver._pa.sqp(**args), solver._pa.ipopt(**args)
+        if solver._pa.sqp.stats()["success"] and solver._pa.ipopt.stats()["success"]:
+            same += 1
+            np.testing.assert_allclose(float(a["f"]), float(b["f"]), atol=1e-6)
+            np.testing.assert_allclose(np.asarray(a["x"]), np.asarray(b["x"]), atol=1e-4)
+    assert same >= 12, f"only {same} of 15 solved by both"
+
+
+def test_sample_bounds_are_the_joint_limits_at_the_samples(emb, kin, solver):
+    """Eq. 12 folded into bounds: a θb inside them keeps every sample within the limits,
+    one just outside breaks a limit at some sample."""
+    rng = np.random.default_rng(5)
+    s, b = solver.bounce_s, solver.bounce_b
+    for _ in range(20):
+        q0, qf = random_q(emb, rng), random_q(emb, rng)
+        lo, hi = sample_bounds(q0, qf, kin.lower, kin.upper, s, b)
+        assert np.all(lo <= q0 + 1e-12) and np.all(q0 <= hi + 1e-12)
+        def samples(qb, q0=q0, qf=qf):
+            return q0 + np.outer(s, qf - q0) + np.outer(b, qb - q0)
+
+        inside = lo + rng.uniform(0, 1, kin.n) * (hi - lo)
+        qs = samples(inside)
+        assert np.all(qs >= kin.lower - 1e-9) and np.all(qs <= kin.upper + 1e-9)
+        k = int(rng.integers(kin.n))
+        for edge, step in ((hi, 1e-3), (lo, -1e-3)):
+            out = inside.copy()
+            out[k] = edge[k] + step
+            qs = samples(out)
+            assert np.any(qs < kin.lower - 1e-9) or np.any(qs > kin.upper + 1e-9) or (
+                out[k] < kin.lower[k] or out[k] > kin.upper[k])
