@@ -225,6 +225,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return bench(args.task, args.embodiment, args.episodes, args.scenario, args.seed, args.role)
 
 
+def cmd_bench_plan(args: argparse.Namespace) -> int:
+    from forethought.architecture.bench_plan import bench_plan
+
+    return bench_plan(args.embodiment, args.problems, args.seed, args.obstacles)
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -308,6 +314,15 @@ def build_parser() -> argparse.ArgumentParser:
     episode_args(b)
     b.add_argument("--episodes", type=_positive, default=10)
     b.set_defaults(func=cmd_bench)
+
+    bp = sub.add_parser("bench-plan", help="time the posture problems Pa and Pb on random "
+                        "grasp targets among obstacles, beside PyBullet's IK")
+    bp.add_argument("--embodiment", required=True, help="a shipped embodiment name or a TOML path")
+    bp.add_argument("--problems", type=_positive, default=100)
+    bp.add_argument("--seed", type=_natural, default=0)
+    bp.add_argument("--obstacles", default="0-3", metavar="K or LO-HI",
+                    help="obstacle counts the targets cycle through, within 0-3 (default 0-3)")
+    bp.set_defaults(func=cmd_bench_plan)
 
     e = sub.add_parser("embodiments", help="list the shipped embodiments and their capabilities")
     e.set_defaults(func=cmd_embodiments)

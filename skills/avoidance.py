@@ -43,6 +43,7 @@ from forethought.skills.kinematics import ArmKinematics
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 from forethought.skills.posture import (
     BOUNCE_SAMPLES,
+    IPOPT_PB_OPTIONS,
     SQP_PA_OPTIONS,
     SQP_PB_OPTIONS,
     NlpPair,
@@ -153,7 +154,8 @@ class AvoidingSolver:
         gb = ca.vertcat(*gz, *gt, *go)
         self._pb = NlpPair("avoid_pb", {"x": x, "p": parb, "f": ca.sumsqr(x - b0), "g": gb},
                            dict(SQP_PB_OPTIONS,
-                                hess_lag=gauss_newton_hessian(x, parb, gb.shape[0])))
+                                hess_lag=gauss_newton_hessian(x, parb, gb.shape[0])),
+                           IPOPT_PB_OPTIONS)
         self._pb_sizes = (len(gz), len(gt), len(go))
         self.build_time = time.perf_counter() - t0
 
@@ -252,6 +254,8 @@ def _centers(spheres: ArmSpheres, rot: list[ca.SX], pos: list[ca.SX]) -> list[ca
             for j, c in zip(spheres.joint_ids, spheres.local, strict=True)]
 
 
+#: Solves of Pa with a raised margin when the exact clearance of a solution falls short.
+INFLATE_RETRIES = 2
 #: Obstacles whose exact clearance at the unconstrained posture is below the margin plus this
 #: (m) enter the constrained program; farther ones are only checked afterwards.
 NEAR = 0.1
@@ -303,6 +307,18 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
                                              f"clear ("
                                              f"{_pa_status(solver)}): {first.message()}")
         return _with(res, first, 1.0, time.perf_counter() - t0), first
+    # The superellipsoid bound lies inside the exact margin near a box's edges and corners
+    # (up to a few mm): solve again with the margin raised by what the exact check missed.
+    aim = margin
+    for _ in range(INFLATE_RETRIES):
+        if hit is None or hit.clearance >= margin - 1e-3:
+            break
+        aim += margin - hit.clearance + 1e-3
+        again = solver.final_posture(theta0, position, rotation, shapes, points,
+                                     table_z=table_z, margin=aim, guess=res.q)
+        if not again.success:
+            break
+        res, hit = again, closest_hit(spheres, again.q, obstacles, table_z)
     if hit is not None and hit.clearance < margin - 1e-3:
         res = replace(res, success=False, message=f"no final posture keeps {margin * 1000:.0f} "
                                                   f"mm clear: {hit.message()}")

@@ -84,6 +84,12 @@ SQP_PB_OPTIONS: dict[str, Any] = dict(
     qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
 
 
+#: IPOPT as Pb's fallback: with a quasi-Newton Hessian, because building the exact Hessian of
+#: the hundreds of sample constraints takes seconds per program (10 s with 3 obstacles).
+IPOPT_PB_OPTIONS: dict[str, Any] = dict(_IPOPT_OPTIONS,
+                                        **{"ipopt.hessian_approximation": "limited-memory"})
+
+
 def gauss_newton_hessian(x: ca.SX, par: ca.SX, n_g: int) -> ca.Function:
     """The Hessian of the Lagrangian of ``min |x - θ0|²`` without the constraints' curvature.
 
@@ -103,10 +109,11 @@ class NlpPair:
     whether the SQP's answer stands (it must also report success).
     """
 
-    def __init__(self, name: str, nlp: dict[str, ca.SX], sqp_options: dict[str, Any]) -> None:
+    def __init__(self, name: str, nlp: dict[str, ca.SX], sqp_options: dict[str, Any],
+                 ipopt_options: dict[str, Any] | None = None) -> None:
         with _quiet_stdout():  # qpOASES prints its licence banner when a QP is created
             self.sqp = ca.nlpsol(name + "_sqp", "sqpmethod", nlp, sqp_options)
-        self.ipopt = ca.nlpsol(name + "_ipopt", "ipopt", nlp, _IPOPT_OPTIONS)
+        self.ipopt = ca.nlpsol(name + "_ipopt", "ipopt", nlp, ipopt_options or _IPOPT_OPTIONS)
         self.status = ""
         self.iterations = 0
 
@@ -309,7 +316,8 @@ class PostureSolver:
         self._pb = NlpPair("posture_pb", {"x": x, "p": parb, "f": ca.sumsqr(x - b0),
                                           "g": ca.vertcat(*gb_z)},
                            dict(SQP_PB_OPTIONS,
-                                hess_lag=gauss_newton_hessian(x, parb, len(gb_z))))
+                                hess_lag=gauss_newton_hessian(x, parb, len(gb_z))),
+                           IPOPT_PB_OPTIONS)
         self.bounce_taus = taus
         self.bounce_s, self.bounce_b = s, b
         self._n_points = len(kin.clearance_frames)
