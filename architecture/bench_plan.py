@@ -98,7 +98,7 @@ class BenchFigures:
     refused: int = 0
     build_times: dict[str, float] = field(default_factory=dict)  # solver name -> s
     other_arm: bool = False
-    failures: list[str] = field(default_factory=list)  # why single-shot Pa failed
+    failures: list[str] = field(default_factory=list)  # why Pa failed on feasible targets
 
 
 def parse_obstacle_range(text: str) -> tuple[int, int]:
@@ -300,8 +300,6 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
             cf.pa_times.append(elapsed)
             ok = _clear(res, sph.margin)
             cf.pa_ok.append(ok)
-            if not ok:
-                figs.failures.append(f"target {i} ({k} obstacles): {res.message}")
             feasible = ok
             starts = np.random.default_rng([seed, i])
             for _ in range(STARTS):
@@ -311,6 +309,8 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
                 alt, _ = _timed_pa(figs, kin, sph, q_start, target, rot, obs)
                 feasible = _clear(alt, sph.margin)
             cf.feasible.append(feasible)
+            if feasible and not ok:
+                figs.failures.append(f"target {i} ({k} obstacles): {res.message}")
             ik.set_obstacles(obs)
             t_ik, _, ep, er, hit = ik.solve(target, rot)
             cf.ik_times.append(t_ik)
@@ -363,6 +363,7 @@ def report(figs: BenchFigures) -> str:
                      f"{np.median(ep):.2f} mm max {np.max(ep):.2f} mm, rotation error median "
                      f"{np.median(er):.4f} rad max {np.max(er):.4f} rad, within tolerance "
                      f"{within}/{n}, colliding {sum(cf.ik_collides)}/{n}")
+    lines += [f"  Pa failed on feasible {f}" for f in figs.failures]
     lines.append(f"  Pb: {len(figs.pb_times)} solves, {_ms(figs.pb_times)}")
     lines.append(f"  movements planned {figs.moves}: {figs.bounced} with a bounce, "
                  f"{figs.refused} refused by name")

@@ -44,6 +44,7 @@ from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 from forethought.skills.posture import (
     BOUNCE_SAMPLES,
     IPOPT_PB_OPTIONS,
+    NLP,
     SQP_PA_OPTIONS,
     SQP_PB_OPTIONS,
     NlpPair,
@@ -200,8 +201,8 @@ class AvoidingSolver:
         ok = ep <= position_tol and er <= rotation_tol
         msg = "" if ok else (f"no solver found a collision-free final posture "
                              f"({self._pa.status}; tip error {ep * 1000:.1f} mm, {er:.3f} rad)")
-        return PostureResult(q, ok, method, ep, er, elapsed, msg,
-                             extra={"iterations": float(self._pa.iterations)})
+        return PostureResult(q, ok, NLP, ep, er, elapsed, msg,
+                             extra={"iterations": float(self._pa.iterations)}, solver=method)
 
     def bounce_posture(self, theta0: np.ndarray, thetaf: np.ndarray, min_heights: np.ndarray,
                        guess: np.ndarray, shapes: Sequence[Obstacle],
@@ -234,7 +235,7 @@ class AvoidingSolver:
         q = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
         msg = "" if solved else (f"no solver found a collision-free bounce posture "
                                  f"({self._pb.status})")
-        return PostureResult(q, solved, method, solve_time=elapsed, message=msg)
+        return PostureResult(q, solved, NLP, solve_time=elapsed, message=msg, solver=method)
 
 
 def _frames(kin: ArmKinematics, rot: list[ca.SX], pos: list[ca.SX],

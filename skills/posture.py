@@ -79,8 +79,11 @@ SQP_PA_OPTIONS: dict[str, Any] = dict(
 #: of the many sample constraints is left out; it costs more to evaluate than the
 #: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of
 #: inequality rows on 7 variables in far less time than qrqp (seconds there, measured).
+#: Its dual tolerance is 1e-4 (casadi's default 1e-6): the Gauss-Newton steps converge
+#: linearly, and the last digits cost a third of the iterations while moving the cost by
+#: less than 1e-7 rad² (measured on the bench-plan problems).
 SQP_PB_OPTIONS: dict[str, Any] = dict(
-    _SQP_QUIET, qpsol="qpoases",
+    _SQP_QUIET, qpsol="qpoases", tol_du=1e-4,
     qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
 
 
@@ -170,6 +173,9 @@ def sample_bounds(theta0: np.ndarray, thetaf: np.ndarray, lower: np.ndarray,
     return lo, np.maximum(hi, lo)
 
 
+#: ``PostureResult.method`` of a solution of the nonlinear program (by either solver).
+NLP = "ipopt"
+
 #: Interior samples of the trajectory at which Pb checks the table (seed 000, t_i of eq. 13-14).
 BOUNCE_SAMPLES = 20
 
@@ -255,8 +261,10 @@ def symbolic_frames(
 class PostureResult:
     """A solved posture: ``q`` (n,) rad, errors of the tip (m, rad), how it was found.
 
-    ``method`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"`` (both failed);
-    ``success`` says
+    ``method`` is ``"ipopt"`` when the nonlinear program was solved and ``"dls"`` when
+    the damped-least-squares fallback was used (the name predates the SQP and callers
+    test it); ``solver`` says which solver answered: ``"sqp"``, ``"ipopt"`` (the SQP
+    failed) or ``"dls"``. ``success`` says
     whether the constraints hold within the tolerances; ``message`` says why not.
     """
 
@@ -268,6 +276,7 @@ class PostureResult:
     solve_time: float = 0.0  # s, wall clock
     message: str = ""
     extra: dict[str, float] = field(default_factory=dict)
+    solver: str = ""
 
 
 def grasp_rotation(yaw: float) -> np.ndarray:
@@ -356,7 +365,7 @@ class PostureSolver:
         Returns
         -------
         PostureResult
-            ``method`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``.
+            ``solver`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``.
         """
         kin = self.kin
         th0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
@@ -381,8 +390,8 @@ class PostureSolver:
         q = self._clip(np.asarray(sol["x"]).reshape(-1))
         ep, er = self._pose_errors(q, pt, rd, symmetric)
         if ep <= position_tol and er <= rotation_tol and self._within_limits(q):
-            return PostureResult(q, True, method, ep, er, elapsed,
-                                 extra={"iterations": float(self._pa.iterations)})
+            return PostureResult(q, True, NLP, ep, er, elapsed,
+                                 extra={"iterations": float(self._pa.iterations)}, solver=method)
         # Fallback: DLS from theta0 toward the nearer of the two symmetric rotations.
         t1 = time.perf_counter()
         targets = [rd, rd @ np.diag([-1.0, -1.0, 1.0])] if symmetric else [rd]
@@ -400,7 +409,7 @@ class PostureSolver:
         msg = (f"the solvers did not solve the final posture ({status}; tip error "
                f"{ep * 1000:.1f} mm, {er:.3f} rad); damped least squares {dls}")
         return PostureResult(best.q, ok, "dls", best.position_error, best.rotation_error,
-                             elapsed, msg)
+                             elapsed, msg, solver="dls")
 
     def _pose_errors(self, q: np.ndarray, pt: np.ndarray, rd: np.ndarray,
                      symmetric: bool) -> tuple[float, float]:
@@ -472,8 +481,8 @@ class PostureSolver:
         ok = solved and margin >= -1e-4
         msg = "" if ok else (f"no solver found a bounce posture ({self._pb.status}; "
                              f"lowest clearance {margin * 1000:.1f} mm)")
-        return PostureResult(q, ok, method, solve_time=elapsed, message=msg,
-                             extra={"clearance": margin})
+        return PostureResult(q, ok, NLP, solve_time=elapsed, message=msg,
+                             extra={"clearance": margin}, solver=method)
 
 
 def pose_constraints(p_tip: ca.SX, r_tip: ca.SX, pt: ca.SX, rd: ca.SX) -> list[ca.SX]:

@@ -26,6 +26,7 @@ PB = re.compile(r"^  Pb: (?P<solves>\d+) solves, (median (?P<pbmed>[\d.]+) ms, p
                 r"(?P<pbp95>[\d.]+) ms|median - ms, p95 - ms)$")
 MOVES = re.compile(r"^  movements planned (?P<moves>\d+): (?P<bounced>\d+) with a bounce, "
                    r"(?P<refused>\d+) refused by name$")
+FAILED = re.compile(r"^  Pa failed on feasible target \d+ \(\d obstacles\): .+$")
 BUILT = re.compile(r"^  solver built once: .+ in (?P<t>[\d.]+) s$")
 
 
@@ -40,9 +41,9 @@ def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureF
     body = lines[start + 1:]
     built = [m for ln in body if (m := BUILT.match(ln))]
     assert built and all(float(m["t"]) > 0 for m in built)
-    rest = [ln for ln in body if not BUILT.match(ln)]
+    rest = [ln for ln in body if not BUILT.match(ln) and not FAILED.match(ln)]
     assert len(rest) == 2 * 3 + 2, rest  # two obstacle counts of three lines, Pb, movements
-    targets = solved = 0
+    targets = solved = missed = 0
     for j, k in enumerate((0, 1)):
         c, pa, ik = (COUNT.match(rest[3 * j]), PA.match(rest[3 * j + 1]),
                      IK.match(rest[3 * j + 2]))
@@ -59,7 +60,9 @@ def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureF
         assert int(ik["within"]) <= n and int(ik["hit"]) <= n
         targets += n
         solved += int(pa["ok"])
+        missed += feas - int(pa["okf"])
     assert targets == problems
+    assert sum(1 for ln in body if FAILED.match(ln)) == missed  # each miss says why
     pb, moves = PB.match(rest[6]), MOVES.match(rest[7])
     assert pb and moves, rest[6:]
     # A movement is planned for every target Pa solved; each bounce solves Pb at least once.

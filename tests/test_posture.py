@@ -66,7 +66,7 @@ def test_final_posture_reaches_targets_within_limits(emb, kin, solver):
         rot = grasp_rotation(rng.uniform(-1.0, 1.0))
         res = solver.final_posture(q0, target, rot, symmetric=False)
         times.append(res.solve_time)
-        assert res.success and res.method == "sqp", res.message
+        assert res.success and res.method == "ipopt" and res.solver == "sqp", res.message
         p, r = kin.fk(res.q)
         assert np.linalg.norm(p - target) < 1e-3
         np.testing.assert_allclose(r, rot, atol=1e-3)
@@ -110,7 +110,7 @@ def test_unreachable_target_reports_failure_honestly(emb, solver):
     q0 = np.array(emb.arm("arm").home)
     res = solver.final_posture(q0, np.array([1.5, 0.0, 0.1]), grasp_rotation(0.0))
     assert not res.success
-    assert res.method == "dls"
+    assert res.method == "dls" and res.solver == "dls"
     assert "the solvers did not solve" in res.message and "did not either" in res.message
 
 
@@ -127,7 +127,7 @@ def test_bounce_posture_clears_the_table(emb, kin, solver):
     assert np.all(pb.q >= kin.lower) and np.all(pb.q <= kin.upper)
     bounced = path_clearance(kin, JointTrajectory(start, goal, 2.0, pb.q), bounds, 201)
     assert bounced > -1e-3
-    print(f"\n{pb.method} bounce posture (Pb): {pb.solve_time * 1e3:.1f} ms, clearance "
+    print(f"\n{pb.solver} bounce posture (Pb): {pb.solve_time * 1e3:.1f} ms, clearance "
           f"{direct * 1e3:.0f} mm -> {bounced * 1e3:.1f} mm")
     with pytest.raises(ValueError, match="min_heights"):
         solver.bounce_posture(start, goal, np.zeros(1), start)
