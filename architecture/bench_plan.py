@@ -24,7 +24,9 @@ For each target:
   accepted, as for Pa) and whether the posture collides (``getClosestPoints``
   below 0 m) with an obstacle or the table.
 
-Nothing is asserted: these are figures (the project's rule for speed targets).
+Times are wall clock; on a shared machine the process time beside them (CPU)
+shows what load does not inflate. Nothing is asserted: these are figures (the
+project's rule for speed targets).
 """
 
 from __future__ import annotations
@@ -75,6 +77,7 @@ class CountFigures:
 
     obstacles: int
     pa_times: list[float] = field(default_factory=list)
+    pa_cpu: list[float] = field(default_factory=list)  # process time: what load does not inflate
     pa_ok: list[bool] = field(default_factory=list)
     feasible: list[bool] = field(default_factory=list)
     ik_times: list[float] = field(default_factory=list)
@@ -93,6 +96,7 @@ class BenchFigures:
     seed: int
     counts: dict[int, CountFigures]
     pb_times: list[float] = field(default_factory=list)
+    pb_cpu: list[float] = field(default_factory=list)
     moves: int = 0
     bounced: int = 0
     refused: int = 0
@@ -249,19 +253,27 @@ def _built() -> dict[Any, Any]:
 
 def _timed_pa(figs: BenchFigures, kin: ArmKinematics, sph: ArmSpheres, q0: np.ndarray,
               target: np.ndarray, rot: np.ndarray, obs: Sequence[Obstacle]
-              ) -> tuple[posture.PostureResult, float]:
-    """Pa with eq. 9 and its wall time less the construction of any solver built meanwhile."""
+              ) -> tuple[posture.PostureResult, float, float]:
+    """Pa with eq. 9, its wall and process time less building any solver built meanwhile."""
     before = _built()
+    c0 = time.process_time()
     res, _ = collision_free_posture(kin, sph, q0, target, rot, obs, table_z=0.0,
                                     margin=sph.margin)
+    cpu = time.process_time() - c0
     build = 0.0
     for key, solver in _built().items():
         if key not in before:
             build += solver.build_time
+            cpu -= solver.build_cpu
             name = ("Pa/Pb without obstacles" if key[0] == "pa"
                     else f"Pa/Pb with {key[1][2]} shapes, {key[1][3]} spheres")
             figs.build_times[name] = solver.build_time
-    return res, res.solve_time - build
+    return res, res.solve_time - build, cpu
+
+
+def _pb_cpu() -> dict[Any, int]:
+    """How many Pb solves each built solver has done so far."""
+    return {k: len(v._pb.cpu_times) for k, v in _built().items()}
 
 
 def run_bench_plan(embodiment: str, problems: int, seed: int,
@@ -296,8 +308,9 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
             obs = random_obstacles(rng, target, k) + others
             rot = grasp_rotation(rng.uniform(-np.pi, np.pi))
             cf = figs.counts[k]
-            res, elapsed = _timed_pa(figs, kin, sph, home, target, rot, obs)
+            res, elapsed, cpu = _timed_pa(figs, kin, sph, home, target, rot, obs)
             cf.pa_times.append(elapsed)
+            cf.pa_cpu.append(cpu)
             ok = _clear(res, sph.margin)
             cf.pa_ok.append(ok)
             feasible = ok
@@ -306,7 +319,7 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
                 if feasible:
                     break
                 q_start = starts.uniform(kin.lower, kin.upper)
-                alt, _ = _timed_pa(figs, kin, sph, q_start, target, rot, obs)
+                alt, _, _ = _timed_pa(figs, kin, sph, q_start, target, rot, obs)
                 feasible = _clear(alt, sph.margin)
             cf.feasible.append(feasible)
             if feasible and not ok:
@@ -319,8 +332,11 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
             cf.ik_collides.append(hit)
             if not ok:
                 continue
+            done = _pb_cpu()
             plan = plan_to_pose(ctx, kin, q, target, rot, 2.0, table_z=0.0, obstacles=obs,
                                 spheres=sph)
+            for key, solver in _built().items():
+                figs.pb_cpu += solver._pb.cpu_times[done.get(key, 0):]
             figs.moves += 1
             figs.pb_times += plan.bounce_times
             if plan.trajectory is None:
@@ -333,11 +349,15 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
     return figs
 
 
-def _ms(values: Sequence[float]) -> str:
+def _ms(values: Sequence[float], cpu: Sequence[float] | None = None) -> str:
     if not values:
         return "median - ms, p95 - ms"
     t = np.asarray(values) * 1e3
-    return f"median {np.median(t):.2f} ms, p95 {np.percentile(t, 95):.2f} ms"
+    out = f"median {np.median(t):.2f} ms, p95 {np.percentile(t, 95):.2f} ms"
+    if cpu:
+        c = np.asarray(cpu) * 1e3
+        out += f" (CPU median {np.median(c):.2f} ms, p95 {np.percentile(c, 95):.2f} ms)"
+    return out
 
 
 def report(figs: BenchFigures) -> str:
@@ -357,14 +377,14 @@ def report(figs: BenchFigures) -> str:
         ep, er = np.asarray(cf.ik_position_errors) * 1e3, np.asarray(cf.ik_rotation_errors)
         within = int(np.sum((ep <= POSITION_TOL * 1e3) & (er <= ROTATION_TOL)))
         lines.append(f"  obstacles {k}: targets {n}, feasible {feas}")
-        lines.append(f"    Pa: {_ms(cf.pa_times)}, solved {sum(cf.pa_ok)}/{n}, "
+        lines.append(f"    Pa: {_ms(cf.pa_times, cf.pa_cpu)}, solved {sum(cf.pa_ok)}/{n}, "
                      f"solved {hit}/{feas} feasible ({rate})")
         lines.append(f"    PyBullet IK: {_ms(cf.ik_times)}, position error median "
                      f"{np.median(ep):.2f} mm max {np.max(ep):.2f} mm, rotation error median "
                      f"{np.median(er):.4f} rad max {np.max(er):.4f} rad, within tolerance "
                      f"{within}/{n}, colliding {sum(cf.ik_collides)}/{n}")
     lines += [f"  Pa failed on feasible {f}" for f in figs.failures]
-    lines.append(f"  Pb: {len(figs.pb_times)} solves, {_ms(figs.pb_times)}")
+    lines.append(f"  Pb: {len(figs.pb_times)} solves, {_ms(figs.pb_times, figs.pb_cpu)}")
     lines.append(f"  movements planned {figs.moves}: {figs.bounced} with a bounce, "
                  f"{figs.refused} refused by name")
     return "\n".join(lines)

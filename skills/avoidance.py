@@ -115,7 +115,7 @@ class AvoidingSolver:
 
     def __init__(self, kin: ArmKinematics, spheres: ArmSpheres, n_shapes: int,
                  n_points: int) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         self.kin, self.spheres = kin, spheres
         self.n_shapes, self.n_points = n_shapes, n_points
         n = kin.n
@@ -159,6 +159,7 @@ class AvoidingSolver:
                            IPOPT_PB_OPTIONS)
         self._pb_sizes = (len(gz), len(gt), len(go))
         self.build_time = time.perf_counter() - t0
+        self.build_cpu = time.process_time() - c0
 
     def _obstacle_bounds(self, m: int, table_z: float) -> np.ndarray:
         """Lower bounds of the table rows and the obstacle rows of ``m`` spheres."""

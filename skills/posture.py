@@ -119,9 +119,17 @@ class NlpPair:
         self.ipopt = ca.nlpsol(name + "_ipopt", "ipopt", nlp, ipopt_options or _IPOPT_OPTIONS)
         self.status = ""
         self.iterations = 0
+        self.cpu_times: list[float] = []  # s, process time of each solve (for benchmarks)
 
     def solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
         """(solution, "sqp" or "ipopt", whether the solver reported success)."""
+        c0 = time.process_time()
+        try:
+            return self._solve(accept, **args)
+        finally:
+            self.cpu_times.append(time.process_time() - c0)
+
+    def _solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
         sol = self.sqp(**args)
         st = self.sqp.stats()
         self.status = str(st.get("return_status", "?"))
@@ -298,7 +306,7 @@ class PostureSolver:
     """
 
     def __init__(self, kin: ArmKinematics) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         self.kin = kin
         n = kin.n
         x = ca.SX.sym("theta", n)
@@ -331,6 +339,7 @@ class PostureSolver:
         self.bounce_s, self.bounce_b = s, b
         self._n_points = len(kin.clearance_frames)
         self.build_time = time.perf_counter() - t0
+        self.build_cpu = time.process_time() - c0
 
     # ------------------------------------------------------------------ Pa
 

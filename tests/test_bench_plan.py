@@ -15,15 +15,17 @@ from forethought.architecture.cli import main
 from forethought.architecture.interfaces.errors import InputError
 
 _MS = r"median (?P<{0}med>[\d.]+) ms, p95 (?P<{0}p95>[\d.]+) ms"
+_CPU = r" \(CPU median (?P<{0}cmed>[\d.]+) ms, p95 (?P<{0}cp95>[\d.]+) ms\)"
 COUNT = re.compile(r"^  obstacles (?P<k>\d): targets (?P<n>\d+), feasible (?P<feas>\d+)$")
-PA = re.compile(r"^    Pa: " + _MS.format("pa") + r", solved (?P<ok>\d+)/(?P<n>\d+), solved "
+PA = re.compile(r"^    Pa: " + _MS.format("pa") + _CPU.format("pa")
+                + r", solved (?P<ok>\d+)/(?P<n>\d+), solved "
                 r"(?P<okf>\d+)/(?P<feas>\d+) feasible \((?P<rate>[\d.]+ %|-)\)$")
 IK = re.compile(r"^    PyBullet IK: " + _MS.format("ik") + r", position error median "
                 r"(?P<epmed>[\d.]+) mm max (?P<epmax>[\d.]+) mm, rotation error median "
                 r"(?P<ermed>[\d.]+) rad max (?P<ermax>[\d.]+) rad, within tolerance "
                 r"(?P<within>\d+)/(?P<n>\d+), colliding (?P<hit>\d+)/(?P<n2>\d+)$")
-PB = re.compile(r"^  Pb: (?P<solves>\d+) solves, (median (?P<pbmed>[\d.]+) ms, p95 "
-                r"(?P<pbp95>[\d.]+) ms|median - ms, p95 - ms)$")
+PB = re.compile(r"^  Pb: (?P<solves>\d+) solves, (" + _MS.format("pb") + _CPU.format("pb")
+                + r"|median - ms, p95 - ms)$")
 MOVES = re.compile(r"^  movements planned (?P<moves>\d+): (?P<bounced>\d+) with a bounce, "
                    r"(?P<refused>\d+) refused by name$")
 FAILED = re.compile(r"^  Pa failed on feasible target \d+ \(\d obstacles\): .+$")
@@ -54,6 +56,7 @@ def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureF
         # A target Pa solved is feasible, so every single-shot success is one of the feasible.
         assert int(pa["okf"]) == int(pa["ok"]) <= feas
         assert 0 < float(pa["pamed"]) <= float(pa["pap95"])
+        assert 0 < float(pa["pacmed"]) <= float(pa["pacp95"])
         assert 0 < float(ik["ikmed"]) <= float(ik["ikp95"])
         assert 0 <= float(ik["epmed"]) <= float(ik["epmax"])
         assert 0 <= float(ik["ermed"]) <= float(ik["ermax"]) <= np.pi
@@ -71,6 +74,7 @@ def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureF
     assert int(pb["solves"]) >= int(moves["bounced"])
     if int(pb["solves"]):
         assert 0 < float(pb["pbmed"]) <= float(pb["pbp95"])
+        assert 0 < float(pb["pbcmed"]) <= float(pb["pbcp95"])
 
 
 def test_same_seed_same_outcomes_and_errors() -> None:
