@@ -379,6 +379,9 @@ def report(figs: BenchFigures) -> str:
         lines.append(f"  obstacles {k}: targets {n}, feasible {feas}")
         lines.append(f"    Pa: {_ms(cf.pa_times, cf.pa_cpu)}, solved {sum(cf.pa_ok)}/{n}, "
                      f"solved {hit}/{feas} feasible ({rate})")
+        on = [t for t, f in zip(cf.pa_times, cf.feasible, strict=True) if f]
+        on_cpu = [t for t, f in zip(cf.pa_cpu, cf.feasible, strict=True) if f]
+        lines.append(f"    Pa on the feasible targets: {_ms(on, on_cpu)}")
         lines.append(f"    PyBullet IK: {_ms(cf.ik_times)}, position error median "
                      f"{np.median(ep):.2f} mm max {np.max(ep):.2f} mm, rotation error median "
                      f"{np.median(er):.4f} rad max {np.max(er):.4f} rad, within tolerance "

@@ -169,11 +169,13 @@ class AvoidingSolver:
     def final_posture(self, theta0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
                       shapes: Sequence[Obstacle], points: Sequence[Obstacle], *,
                       table_z: float, margin: float, guess: np.ndarray | None = None,
-                      position_tol: float = 1e-3, rotation_tol: float = 1e-2) -> PostureResult:
+                      position_tol: float = 1e-3, rotation_tol: float = 1e-2,
+                      symmetric: bool = True) -> PostureResult:
         """Solve Pa with eq. 9 (see :meth:`skills.posture.PostureSolver.final_posture`).
 
         ``shapes`` and ``points`` are the obstacles (:func:`split_obstacles`), as many
-        as this solver was built for; ``table_z`` and ``margin`` in m.
+        as this solver was built for; ``table_z`` and ``margin`` in m; ``symmetric``
+        accepts the half turn about the tip's z axis.
         """
         kin = self.kin
         th0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
@@ -181,7 +183,7 @@ class AvoidingSolver:
         par = np.concatenate([th0, pt, rd.reshape(-1, order="F"), [margin],
                               _pack(shapes, points)])
         lo = self._obstacle_bounds(len(self.arm_idx), table_z)
-        lbg = np.concatenate([np.zeros(6), [0.0, -1.5], lo])
+        lbg = np.concatenate([np.zeros(6), [0.0, -1.5 if symmetric else 0.0], lo])
         ubg = np.concatenate([np.zeros(6), [1.5, 1.5], np.full(lo.shape, np.inf)])
         x0 = th0 if guess is None else np.clip(np.asarray(guess, dtype=float), kin.lower,
                                                kin.upper)
@@ -189,7 +191,7 @@ class AvoidingSolver:
 
         def holds(sol: dict[str, Any]) -> bool:
             q = base._clip(np.asarray(sol["x"]).reshape(-1))
-            ep, er = base._pose_errors(q, pt, rd, True)
+            ep, er = base._pose_errors(q, pt, rd, symmetric)
             viol = float(np.max(lbg[8:] - np.asarray(sol["g"]).reshape(-1)[8:], initial=0.0))
             return ep <= position_tol and er <= rotation_tol and viol <= 1e-6
 
@@ -198,7 +200,7 @@ class AvoidingSolver:
                                         lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
         q = base._clip(np.asarray(sol["x"]).reshape(-1))
-        ep, er = base._pose_errors(q, pt, rd, True)
+        ep, er = base._pose_errors(q, pt, rd, symmetric)
         ok = ep <= position_tol and er <= rotation_tol
         msg = "" if ok else (f"no solver found a collision-free final posture "
                              f"({self._pa.status}; tip error {ep * 1000:.1f} mm, {er:.3f} rad)")
@@ -256,6 +258,7 @@ def _centers(spheres: ArmSpheres, rot: list[ca.SX], pos: list[ca.SX]) -> list[ca
             for j, c in zip(spheres.joint_ids, spheres.local, strict=True)]
 
 
+_FLIP = np.diag([-1.0, -1.0, 1.0])  # the half turn about the tip's z axis
 #: Solves of Pa with a raised margin when the exact clearance of a solution falls short.
 INFLATE_RETRIES = 2
 #: Obstacles whose exact clearance at the unconstrained posture is below the margin plus this
@@ -290,17 +293,29 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
         return _with(base, hit, 0.0, time.perf_counter() - t0), hit
     # The hand and fingers ride on the tip: where the tip pose puts them, no posture moves them.
     grip = closest_hit(spheres, base.q, obstacles, None, spheres.gripper)
+    symmetric = True
     if grip is not None and grip.clearance < margin - 1e-4:
-        res = replace(base, success=False, message=f"at this grasp pose the gripper would hit: "
-                                                   f"{grip.message()}")
-        return _with(res, grip, 0.0, time.perf_counter() - t0), grip
+        # Eq. 8 accepts either half turn of a parallel gripper: the hand's spheres are not
+        # symmetric, so the other branch may keep the margin where this one does not.
+        _, r_sol = kin.fk(base.q)
+        other = rotation @ _FLIP if float(r_sol[:, 0] @ rotation[:, 0]) > 0 else rotation
+        alt = solver_for(kin).final_posture(theta0, position, other, symmetric=False)
+        grip2 = closest_hit(spheres, alt.q, obstacles, None, spheres.gripper)
+        if not alt.success or (grip2 is not None and grip2.clearance < margin - 1e-4):
+            res = replace(base, success=False, message=f"at this grasp pose the gripper would "
+                                                       f"hit: {grip.message()}")
+            return _with(res, grip, 0.0, time.perf_counter() - t0), grip
+        base, rotation, symmetric = alt, other, False
+        hit = closest_hit(spheres, base.q, obstacles, table_z)
+        if hit is None or hit.clearance >= margin - 1e-4:
+            return _with(base, hit, 0.0, time.perf_counter() - t0), hit
     cs = spheres.centers(base.q)
     near = [o for o in obstacles
             if float(np.min(signed_distance(cs, spheres.radii, o))) < margin + NEAR]
     shapes, points = split_obstacles(near, cs)
     solver = avoiding_solver_for(kin, spheres, len(shapes), len(points))
     res = solver.final_posture(theta0, position, rotation, shapes, points, table_z=table_z,
-                               margin=margin, guess=base.q)
+                               margin=margin, guess=base.q, symmetric=symmetric)
     first = hit
     hit = closest_hit(spheres, res.q, obstacles, table_z)
     if not res.success:
@@ -317,7 +332,8 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
             break
         aim += margin - hit.clearance + 1e-3
         again = solver.final_posture(theta0, position, rotation, shapes, points,
-                                     table_z=table_z, margin=aim, guess=res.q)
+                                     table_z=table_z, margin=aim, guess=res.q,
+                                     symmetric=symmetric)
         if not again.success:
             break
         res, hit = again, closest_hit(spheres, again.q, obstacles, table_z)

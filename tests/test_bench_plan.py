@@ -44,6 +44,11 @@ def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureF
     built = [m for ln in body if (m := BUILT.match(ln))]
     assert built and all(float(m["t"]) > 0 for m in built)
     rest = [ln for ln in body if not BUILT.match(ln) and not FAILED.match(ln)]
+    feasible_times = [ln for ln in rest if ln.startswith("    Pa on the feasible targets: ")]
+    rest = [ln for ln in rest if ln not in feasible_times]
+    assert len(feasible_times) == 2
+    assert all(re.match(r"^    Pa on the feasible targets: (" + _MS.format("f") + _CPU.format("f")
+                        + r"|median - ms, p95 - ms)$", ln) for ln in feasible_times)
     assert len(rest) == 2 * 3 + 2, rest  # two obstacle counts of three lines, Pb, movements
     targets = solved = missed = 0
     for j, k in enumerate((0, 1)):
