@@ -1,4 +1,4 @@
-"""Final and bounce postures as nonlinear programs solved with IPOPT (seed 000 §2.2, eq. 6-15).
+"""Final and bounce postures as nonlinear programs (seed 000 §2.2, eq. 6-15), solved by SQP.
 
 Problem Pa (seed 000, eq. 6-10), the final posture of a reach::
 
@@ -31,8 +31,12 @@ height at every interior sample.
 
 The kinematics are casadi expressions built here from the pinocchio model
 (joint placements, joint types, frame placements), because the pip wheel of
-pinocchio has no ``pinocchio.casadi`` (LIBRARY-NOTES). Each solver is built
-once per arm and process (:func:`solver_for`); IPOPT's output is silenced.
+pinocchio has no ``pinocchio.casadi`` (LIBRARY-NOTES). Each program is solved
+by casadi's ``sqpmethod`` and, when that fails, by IPOPT (:class:`NlpPair`):
+the same cost and constraints, a cheaper method for 7 variables. Pb's joint
+limits at the samples (eq. 12) are passed as the equivalent bounds on θb
+(:func:`sample_bounds`). Each solver is built once per arm and process
+(:func:`solver_for`); the solvers' output is silenced.
 """
 
 from __future__ import annotations
