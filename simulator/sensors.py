@@ -17,8 +17,11 @@ world's client. Conventions:
   impact shows up averaged over that period.
 * **Gripper width**: sum of the finger joint positions (Panda: each finger
   slides its joint value away from the centre).
-* **Tactile**: per tactile link, the sum of the normal forces of its contacts
-  with anything but its own robot model, N.
+* **Tactile**: per tactile link, the force (N) its contacts with anything but
+  its own robot model press into the pad, along the pad's normal: the sliding
+  axis of the prismatic finger joint that carries the link
+  (:func:`pad_normal_force`). A link on no prismatic finger joint reads the
+  sum of its contacts' normal forces (:func:`contact_normal_force`).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pybullet
 
 from forethought.architecture.interfaces.geometry import GRAVITY, quat_to_matrix
 
@@ -116,6 +120,47 @@ def contact_normal_force(client: Any, body: int, link: int) -> float:
     return math.fsum(
         c[9] for c in client.getContactPoints(bodyA=body, linkIndexA=link) if c[2] != body
     )
+
+
+def pad_axis(client: Any, body: int, link: int, joints: Sequence[int]) -> np.ndarray | None:
+    """Unit sliding axis (3,), world frame, of the prismatic joint in ``joints`` that carries
+    ``link`` (the link's own joint or its nearest such ancestor); None when there is none.
+
+    PyBullet gives a joint's axis in its child link's URDF frame.
+    """
+    j = link
+    while j >= 0:
+        info = client.getJointInfo(body, j)
+        if j in joints and info[2] == pybullet.JOINT_PRISMATIC:
+            frame = client.getLinkState(body, j, computeForwardKinematics=1)[5]
+            axis = quat_to_matrix(frame) @ np.asarray(info[13], dtype=float)
+            return np.asarray(axis / np.linalg.norm(axis))
+        j = int(info[16])  # the parent link
+    return None
+
+
+def pad_normal_force(client: Any, body: int, link: int, axis: np.ndarray) -> float:
+    """Force (N) the contacts of ``link`` (with anything but ``body``) press along ``axis``.
+
+    Each contact's whole force on the link (normal plus both friction forces)
+    projected on the pad's normal ``axis`` (3,), summed, magnitude. Why not
+    the reported normal forces (:func:`contact_normal_force`): Bullet keeps a
+    contact point's normal in world axes from the step it was created, so when
+    a hand holding an object turns (a carry that yaws it by 45 degrees), the
+    points that persist push along
+    stale normals and friction makes up the rest: the summed normal forces fell
+    from 18.5 to 13.6 N with the finger motors still holding 18.7 N (can on
+    iiwa_wsg50, issue 7), differently in belief and reality. Along the pad's
+    axis the reading stays the force the finger squeezes with (18.7 N there).
+    ``math.fsum`` as in :func:`contact_normal_force`.
+    """
+    a = np.asarray(axis, dtype=float)
+    total = math.fsum(
+        c[9] * float(np.dot(c[7], a)) + c[10] * float(np.dot(c[11], a))
+        + c[12] * float(np.dot(c[13], a))
+        for c in client.getContactPoints(bodyA=body, linkIndexA=link) if c[2] != body
+    )
+    return abs(total)
 
 
 def link_velocities(client: Any, h: ArmHandles) -> np.ndarray:
@@ -353,5 +398,9 @@ def read_gripper(client: Any, g: GripperHandles) -> tuple[float, float, float, n
     width = float(sum(s[0] for s in js))
     vel = float(sum(s[1] for s in js))
     effort = float(np.mean([abs(s[3]) for s in js]))
-    tactile = np.array([contact_normal_force(client, g.body, link) for link in g.tactile_links])
+    tactile = np.zeros(len(g.tactile_links))
+    for i, link in enumerate(g.tactile_links):
+        axis = pad_axis(client, g.body, link, g.joints)
+        tactile[i] = (contact_normal_force(client, g.body, link) if axis is None
+                      else pad_normal_force(client, g.body, link, axis))
     return width, vel, effort, tactile

@@ -58,6 +58,14 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    the command is corrected by half the difference (within half the squeeze
    and the limit), from 0.1 s after every finger touched (the step settles).
    ``success`` after 0.3 s with every finger above half the squeeze.
+2b. **Yield vertically** (after the squeeze settled): when the wrist's vertical
+   force differs from the free hand's (read while closing) by more than 1 N,
+   the squeeze locked a vertical preload between pads and table; the hand
+   moves up (or down) until it no longer does (at most 5 mm, 0.5 s;
+   :meth:`HapticGrasp._yield_step`), so that the arm carries the hand's weight
+   as a prediction without the lock expects (issue 7's nominal wrist-force
+   surprise at the grasp of a post on dual_panda, 2.3 N observed, 9.0 N
+   predicted).
 3. ``failure``: the width falls below the closed width + 2 mm with no contact
    ("closed on nothing"); no contact within the closing time plus 2 s; one
    finger only for 1 s of squeezing (the object does not come to the middle:
@@ -66,12 +74,12 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
 Signals: ``grasp_width`` (m), ``grip_force`` (mean tactile reading at the end,
 N), ``squeeze`` (the commanded squeeze, N per finger), ``squeeze_needed``
 (the friction-cone minimum, N per finger) and ``centring`` (how far the hand
-moved in step 1b, m; the last three recorded).
+moved in step 1b, m) and ``yield`` (step 2b, m; the last four recorded).
 
 The parameter ``force`` keeps its shipped name (task format v1): it is the
 least squeeze, which the object's need raises. The seed's last step, opening
 again, is the ``release`` skill. The arm gets a command only while centring
-(1b); otherwise it holds where it is.
+(1b) and yielding (2b); otherwise it holds where it is.
 """
 
 from __future__ import annotations
@@ -105,7 +113,7 @@ from forethought.skills.grasp_planner import Grasp
 from forethought.skills.grip_force import SAFETY, Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.planning import max_step
 from forethought.skills.ports import HAND_PARAM
-from forethought.skills.sensors import NO_CONTACT, tactile
+from forethought.skills.sensors import NO_CONTACT, tactile, wrist_force
 
 #: Finger force (N) while closing, before contact.
 CLOSING_FORCE = 5.0
@@ -130,6 +138,18 @@ REGULATION_DELAY = 0.1
 #: the travel (m) allowed beyond the largest offset the grasp's opening leaves.
 FOLLOW_SPEED = 0.01
 FOLLOW_SLACK = 0.002
+#: Vertical yield (step 2b): the wrist's vertical force may differ from the free hand's by
+#: this much (N) at success; the hand moves up or down at YIELD_GAIN (m/s per N) of the
+#: difference, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most YIELD_TRAVEL (m)
+#: and YIELD_TIME (s).
+#: FREE_PERIODS readings of the closing hand (before contact) give the free hand's force.
+YIELD_BAND = 1.0
+YIELD_GAIN = 0.002
+YIELD_SPEED = 0.01
+YIELD_MIN_SPEED = 0.002
+YIELD_TRAVEL = 0.005
+YIELD_TIME = 0.5
+FREE_PERIODS = 8
 #: Default largest acceleration (m/s²) of the held object the squeeze must withstand.
 CARRY_ACCELERATION = 3.0
 
@@ -166,6 +186,9 @@ class HapticGrasp(Skill):
                        "friction-cone minimum squeeze per finger for the carry"),
             SignalSpec("centring", "recorded", "m",
                        "how far the hand moved toward the first finger's contact"),
+            SignalSpec("yield", "recorded", "m",
+                       "how far the hand moved up (+) or down to free the object's "
+                       "vertical preload after the squeeze"),
         ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
         timeout=10.0,
@@ -225,6 +248,12 @@ class HapticGrasp(Skill):
         self.started = False
         self.centred = 0.0  # m, how far the hand followed the first contact (step 1b)
         self.follow: CartesianLine | None = None
+        self.free_fz: list[float] = []  # N, wrist force z of the closing hand (step 2b)
+        self.yield_line: CartesianLine | None = None
+        self.yielded = 0.0  # m, the hand's vertical yield (step 2b)
+        self.yield_start = 0.0
+        self.yield_from = np.zeros(3)
+        self.yield_sign = 1.0
         # _choose set self.error if no grasp fits or the hand holds none it was asked for;
         # that reason comes first.
         try:
@@ -293,6 +322,8 @@ class HapticGrasp(Skill):
                                        f"{gs.width * 1000:.1f} mm (tactile "
                                        f"{np.round(touch, 2).tolist()} N)")
             self.started = True
+            self.free_fz = [*self.free_fz[-(FREE_PERIODS - 1):],
+                            float(wrist_force(state, arm)[2])]
             return self._command(self.closing_force)
         return self._squeeze_step(state, touch)
 
@@ -361,16 +392,61 @@ class HapticGrasp(Skill):
             self._regulate(touch)
         if (state.time - self.contact_time >= GRIP_SETTLE - 1e-9
                 and bool(np.all(touch > 0.5 * self.squeeze))):
+            moving = self._yield_step(state)
+            if moving is not None:
+                return RobotCommand(arms=dict(moving.arms), grippers=dict(
+                    self._command(self.command_force).grippers))
             centred = (f", hand centred {self.centred * 1000:.1f} mm on the first contact"
                        if self.centred > 0.0 else "")
+            yielded = (f", hand yielded {self.yielded * 1000:+.1f} mm to the free hand's "
+                       f"wrist force" if self.yielded != 0.0 else "")
             return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm, "
                                    f"squeeze {self.squeeze:.1f} N per finger (needs "
-                                   f"{self.need.needed:.2f} N){centred}")
+                                   f"{self.need.needed:.2f} N){centred}{yielded}")
         if state.time - self.contact_time >= GRIP_SETTLE + CENTRE_TIME:
             return Done("failure", f"{self.ctx.path}: haptic_grasp: the squeeze does not "
                                    f"reach {0.5 * self.squeeze:.1f} N on every finger "
                                    f"(tactile {np.round(touch, 2).tolist()} N)")
         return self._command(self.command_force)
+
+    def _yield_step(self, state: RobotState) -> RobotCommand | None:
+        """Step 2b: one period of the vertical yield, or None when it is done (success).
+
+        The squeeze can lock a vertical preload between pads and table (a tall
+        object that tipped against a pad is pressed onto the table by the pad's
+        friction): the arm then carries less (or more) of the hand's weight
+        than a free hand. The hand moves along world z toward the free hand's
+        wrist force (median of the last :data:`FREE_PERIODS` readings while
+        closing), proportionally to the difference, until it is within
+        :data:`YIELD_BAND` (at once when no preload is locked) or beyond it the
+        other way: the contacts are stiff, and 0.3 mm up turned a 4.4 N preload
+        on a 0.2 kg post into the post hanging in the grip (2 N the other way,
+        issue 7's friction lock, post on dual_panda seed 3); chasing the band
+        from there only rocks it between the two.
+        """
+        if not self.free_fz:
+            return None
+        arm = self.ctx.arm
+        error = float(wrist_force(state, arm)[2]) - float(np.median(self.free_fz))
+        if self.yield_line is None:
+            if abs(error) <= YIELD_BAND:
+                return None
+            kin = arm_kinematics(self.ctx)
+            q = np.asarray(state.arms[arm].q, dtype=float)
+            self.yield_from = kin.fk(q)[0]
+            self.yield_start = state.time
+            self.yield_sign = 1.0 if error > 0.0 else -1.0
+            self.yield_line = CartesianLine(arm, kin, q, self.yield_from, 1.0,
+                                            self.ctx.control_dt, max_step(self.ctx, kin))
+        elif (self.yield_sign * error <= YIELD_BAND or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
+              or state.time - self.yield_start >= YIELD_TIME - 1e-9):
+            return None
+        # The object pushes the hand up (error > 0): the hand presses it down; move up.
+        speed = self.yield_sign * float(np.clip(YIELD_GAIN * abs(error), YIELD_MIN_SPEED,
+                                                YIELD_SPEED))
+        self.yielded = float(np.clip(self.yielded + speed * self.ctx.control_dt,
+                                     -YIELD_TRAVEL, YIELD_TRAVEL))
+        return self.yield_line.toward(self.yield_from + np.array([0.0, 0.0, self.yielded]))
 
     def _regulate(self, touch: np.ndarray) -> None:
         """Correct the force command so the mean tactile reading follows the squeeze."""
@@ -386,7 +462,7 @@ class HapticGrasp(Skill):
         out: dict[str, Any] = {"grip_force": float(np.mean(self.last_tactile))
                                if len(self.last_tactile) else 0.0,
                                "squeeze": self.squeeze, "squeeze_needed": self.need.needed,
-                               "centring": self.centred}
+                               "centring": self.centred, "yield": self.yielded}
         if self.contact_width is not None:
             out["grasp_width"] = self.contact_width
         return out
