@@ -64,18 +64,6 @@ def test_a_cell_runs_episodes_in_physics(tmp_path) -> None:
 #: The seed of the grid test: the benchmark prints seeds 0..4; the skills were tuned on 0-1.
 GRID_SEED = 5
 
-#: Cells whose seed-5 episode succeeds with its clearance but whose held object's tactile
-#: readings in carry or put_down differ from the prediction by 4.7-9.0 N (tolerance about
-#: 3.8 N; measured 2026-12-15). Open in issue 7: the grip on a carried object, not the
-#: grasp. Expected to fail only while every surprise is of that kind.
-KNOWN_HELD_TACTILE = {("box", "iiwa_wsg50"), ("can", "panda"), ("can", "iiwa_wsg50"),
-                      ("sphere", "iiwa_wsg50")}
-
-
-def _held_tactile_only(notes: tuple[str, ...]) -> bool:
-    return all((": carry: tactile of" in n or ": put_down: tactile of" in n) for n in notes)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", grid.ROBOTS)
 @pytest.mark.parametrize("obj", grid.OBJECTS, ids=lambda o: o.name)
@@ -86,7 +74,4 @@ def test_the_grid_cell_succeeds_without_surprise_and_keeps_its_clearance(
     cell = grid.run_cell(obj, ref, [GRID_SEED], "nominal", tmp_path)
     assert cell.successes == 1, cell.failures
     assert cell.clearance.distance >= grid.MIN_CLEARANCE, cell.clearance.message()
-    if (cell.surprises and (obj.name, robot) in KNOWN_HELD_TACTILE
-            and _held_tactile_only(cell.surprise_notes)):
-        pytest.xfail(f"held object's tactile readings (issue 7): {cell.surprise_notes}")
     assert cell.surprises == 0, cell.surprise_notes

@@ -20,7 +20,6 @@ import pytest
 
 import forethought as ft
 from forethought.architecture.bench_grid import far_panda_config
-from forethought.architecture.interfaces import Surprise
 
 ROOT = Path(__file__).resolve().parent.parent
 PICK_AND_PLACE = ROOT / "statemachines" / "pick_and_place.xml"
@@ -55,23 +54,6 @@ def far_panda(tmp_path: Path) -> Path:
     return far_panda_config(tmp_path)
 
 
-#: The case whose grasp still differs between belief and reality in the wrist force and the
-#: tactile readings: the can on the WSG-50 (seed 0). Since haptic_grasp centres the hand on
-#: the first contact (seed 002 eq. 11) the post and the can no longer tip on the Pandas; on
-#: the WSG-50 the can is left a fraction of a millimetre off-centre, the coupled fingers
-#: squeeze one pad 3-4 N harder than the other and the table's friction on the can holds
-#: the difference, which strains the arm sideways by 2.7 N with the opposite sign to the
-#: prediction's. Open in issue 7; any other surprise fails the test.
-KNOWN_GRASP_FORCE = ("lateral wrist force and tactile imbalance at the grasp: the finger "
-                     "coupling's squeeze of an object left off-centre (issue 7)")
-KNOWN_SURPRISES = {("can", "iiwa_wsg50")}
-
-
-def _grasp_force_only(surprises: list[Surprise]) -> bool:
-    return all(s.state.endswith("grasp") and s.channel.split(":")[0] in ("wrist_force", "tactile")
-               for s in surprises)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "iiwa_wsg50", "panda_far"])
 @pytest.mark.parametrize("name", sorted(OBJECTS))
@@ -85,7 +67,4 @@ def test_pick_and_place_of_an_object_people_have(tmp_path: Path, name: str, robo
     assert all(s.predicted in (None, s.actual) for s in result.states), \
         [(s.path, s.predicted, s.actual) for s in result.states]
     assert not [s for s in result.surprises if s.level >= 2]
-    if (result.surprises and (name, robot) in KNOWN_SURPRISES
-            and _grasp_force_only(result.surprises)):
-        pytest.xfail(f"{KNOWN_GRASP_FORCE}: {[s.message for s in result.surprises]}")
     assert not result.surprises, [s.message for s in result.surprises]

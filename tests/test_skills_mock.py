@@ -38,7 +38,7 @@ CONTRACT = {
         "hand": ("hand", "", "primary", None)}, {
         "grasp_width": ("width", "m"), "grip_force": ("tactile", "N"),
         "squeeze": ("recorded", "N"), "squeeze_needed": ("recorded", "N"),
-        "centring": ("recorded", "m")}),
+        "centring": ("recorded", "m"), "yield": ("recorded", "m")}),
     "lift": (("success", "failure"), {"arms>=1"}, {
         "object": ("object", "", REQUIRED, None), "height": ("float", "m", 0.15, None),
         "duration": ("float", "s", 1.5, None), "hand": ("hand", "", "primary", None)}, {
