@@ -59,7 +59,7 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    and the limit), from 0.1 s after every finger touched (the step settles).
    ``success`` after 0.3 s with every finger above half the squeeze.
 2b. **Yield vertically** (after the squeeze settled): when the wrist's vertical
-   force differs from the free hand's (read while closing) by more than 1 N,
+   force differs from the free hand's (read while closing) by more than 3 N,
    the squeeze locked a vertical preload between pads and table; the hand
    moves up (or down) until it no longer does (at most 5 mm, 0.5 s;
    :meth:`HapticGrasp._yield_step`), so that the arm carries the hand's weight
@@ -143,10 +143,10 @@ FOLLOW_SLACK = 0.002
 #: difference, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most YIELD_TRAVEL (m)
 #: and YIELD_TIME (s).
 #: FREE_PERIODS readings of the closing hand (before contact) give the free hand's force.
-YIELD_BAND = 1.0
-YIELD_GAIN = 0.002
-YIELD_SPEED = 0.01
-YIELD_MIN_SPEED = 0.002
+YIELD_BAND = 3.0
+YIELD_GAIN = 0.0005
+YIELD_SPEED = 0.003
+YIELD_MIN_SPEED = 0.0005
 YIELD_TRAVEL = 0.005
 YIELD_TIME = 0.5
 FREE_PERIODS = 8
