@@ -297,9 +297,16 @@ def test_a_pick_and_place_over_the_bus_records_and_plots_every_state(
     assert [(s.path, s.phase) for s in recorded] == [
         (p, ph) for p in actions for ph in ("predicted", "acted")]
     # Nominal: the belief simulates what the robot does; the arm follows the same path.
+    # The grasp closes the loop on the real contact: it centres the hand on the first
+    # finger's touch and yields to the table's push, so with the believed object about a
+    # millimetre off (vision noise) it moves the arm by about a milliradian more or less
+    # and may take a period or two longer. Every other state follows its plan.
     for pred, act in zip(recorded[::2], recorded[1::2], strict=True):
-        assert pred.n == act.n, pred.path
-        assert np.abs(pred.q["arm"] - act.q["arm"]).max() < 1e-3, pred.path
+        closed_loop = pred.path.endswith("grasp")
+        assert abs(pred.n - act.n) <= (2 if closed_loop else 0), (pred.path, pred.n, act.n)
+        n = min(pred.n, act.n)
+        bound = 5e-3 if closed_loop else 1e-3
+        assert np.abs(pred.q["arm"][:n] - act.q["arm"][:n]).max() < bound, pred.path
     out = tmp_path / "all.png"
     assert main(["plot", str(trace), "--all", "--phase", "acted", "-o", str(out)]) == 0
     assert png_size(out) == (1500, 850)
