@@ -130,6 +130,13 @@ class CooperativeSettings:
         Width of the joint-limit band, as a fraction of each joint's range.
     joint_limits : bool
         False leaves level 4 out (for comparisons: what the motion alone does).
+    joint_limit_rate : float, rad/s
+        Largest speed the joint-limit level asks of a joint on its way out of the
+        band: a joint deep in its band at the start (a grasp posture near a limit)
+        would otherwise swing the arm through the nullspace at the joint's speed
+        limit, which a joint position loop follows with a lag that shows as drift.
+    velocity_fraction : float
+        The joint velocities are scaled into this fraction of the arms' limits.
     damping : Damping
     scheme : {"recursive", "projected"}
     """
@@ -145,6 +152,8 @@ class CooperativeSettings:
     world_up: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     joint_margin: float = 0.1
     joint_limits: bool = True
+    joint_limit_rate: float = 0.2
+    velocity_fraction: float = 1.0
     damping: Damping = field(default_factory=Damping)
     scheme: Literal["recursive", "projected"] = "recursive"
 
@@ -155,6 +164,11 @@ class CooperativeSettings:
         if not 0.0 <= self.tilt_off <= self.tilt_on:
             raise ValueError(f"tilt_off, tilt_on: expected 0 <= tilt_off <= tilt_on, got "
                              f"{self.tilt_off}, {self.tilt_on}")
+        if not self.joint_limit_rate > 0.0:
+            raise ValueError(f"joint_limit_rate: expected > 0 rad/s, got {self.joint_limit_rate}")
+        if not 0.0 < self.velocity_fraction <= 1.0:
+            raise ValueError(f"velocity_fraction: expected in (0, 1], got "
+                             f"{self.velocity_fraction}")
         if not 0.0 <= self.joint_margin < 0.5:
             raise ValueError(f"joint_margin: expected a fraction in [0, 0.5), got "
                              f"{self.joint_margin}")
@@ -185,6 +199,7 @@ class CooperativeController:
         self.solver = TaskPriority(dual.n, self.settings.damping, self.settings.scheme)
         s = self.settings
         self._margin = s.joint_margin * (dual.upper - dual.lower)
+        self._velocity_limits = s.velocity_fraction * dual.velocity_limits
         self._rows = {"pose": np.arange(6), "position_yaw": np.arange(4),
                       "position": np.arange(3)}[s.absolute_rows]
         self._relative: tuple[np.ndarray, np.ndarray] | None = None
@@ -211,6 +226,17 @@ class CooperativeController:
         self.tilt_active = False
         if self.deflector is not None:
             self.deflector.reset(p0)
+
+    def shift_relative(self, dp: np.ndarray) -> None:
+        """Move the held relative position by ``dp`` (3,) m, in hand 2's (offset) frame axes.
+
+        For a compliance loop around the controller: a grasp that squeezes the
+        object (the arms' position loops track the two hands slightly apart) is
+        relieved by letting the relative reference give way to the force.
+        """
+        if self._relative is None:
+            raise RuntimeError("CooperativeController.shift_relative: call start(q) first")
+        self._relative = (self._relative[0] + np.asarray(dp, dtype=float), self._relative[1])
 
     def _check_period(self, dt: float) -> None:
         s = self.settings
@@ -269,6 +295,8 @@ class CooperativeController:
         margin = self._margin
         jl = (joint_limit_task(q, self.dual.lower, self.dual.upper, margin, s.joint_limit_gain)
               if s.joint_limits else None)
+        if jl is not None:
+            jl = (jl[0], np.clip(jl[1], -s.joint_limit_rate, s.joint_limit_rate))
         tasks.append(jl)
         qdot = self.solver.solve(tasks)
         # Set-based activation (seed 004 §II-B, conditions (b), (c)): a set task that is
@@ -296,7 +324,7 @@ class CooperativeController:
         self.resolved = again
         jl_task = tasks[3]
         self.limit_joints = 0 if jl_task is None else jl_task[0].shape[0]
-        qdot, self.scale = scale_to_limits(qdot, self.dual.velocity_limits)
+        qdot, self.scale = scale_to_limits(qdot, self._velocity_limits)
         return qdot
 
 

@@ -469,7 +469,8 @@ def test_skills_and_substitutions_values(tmp_path: Path) -> None:
                                             '\n[substitutions]\nregrasp = "place"\n'))
     assert has(msgs, "skills.lift", "expected a string, got an integer (3)")
     assert has(msgs, "skills.place", "'plaec' is not a registered skill (did you mean 'place'?); "
-                                     "registered: bimanual_grasp, bimanual_lift, haptic_grasp, "
+                                     "registered: bimanual_grasp, bimanual_lift, bimanual_place, "
+                                     "bimanual_transport, haptic_grasp, "
                                      "lift, place, reach, regrasp, release, retreat")
     assert has(msgs, "substitutions.regrasp", "expected an array of strings")
 

@@ -131,7 +131,7 @@ def test_two_ports_on_one_arm_is_a_compile_error_naming_the_state():
     with pytest.raises(CompileError) as e:
         compile_task(t, emb)
     msgs = [str(d) for d in e.value.diagnostics]
-    assert any(":27:5: state 'grasp' (bimanual_grasp): hands first='left', second='right' "
+    assert any(":31:5: state 'grasp' (bimanual_grasp): hands first='left', second='right' "
                "all map to arm 'left'" in m for m in msgs), msgs
 
 
@@ -141,9 +141,11 @@ def test_a_two_hand_task_on_one_arm_names_state_line_and_capability():
         compile_task(t, load_embodiment("panda"))
     msgs = [str(d) for d in e.value.diagnostics]
     f = str(task_path("bimanual_carry"))
-    assert (f"{f}:27:5: state 'grasp' (bimanual_grasp) needs 2 arms (capability 'arms>=2'); "
+    assert (f"{f}:31:5: state 'grasp' (bimanual_grasp) needs 2 arms (capability 'arms>=2'); "
             "embodiment 'panda' has 1") in msgs
-    assert any(m.startswith(f"{f}:34:5: state 'lift' (bimanual_lift) needs 2 arms") for m in msgs)
+    assert any(m.startswith(f"{f}:38:5: state 'lift' (bimanual_lift) needs 2 arms") for m in msgs)
+    assert any(m.startswith(f"{f}:45:5: state 'carry' (bimanual_transport) needs 2 arms")
+               for m in msgs)
 
 
 def test_cli_validate_and_compile_exit_codes(capsys):
@@ -152,7 +154,7 @@ def test_cli_validate_and_compile_exit_codes(capsys):
     capsys.readouterr()
     assert main(["compile", "bimanual_carry", "--embodiment", "panda"]) == 2
     err = capsys.readouterr().err
-    assert "bimanual_carry.xml:27:5: state 'grasp' (bimanual_grasp) needs 2 arms (capability " \
+    assert "bimanual_carry.xml:31:5: state 'grasp' (bimanual_grasp) needs 2 arms (capability " \
            "'arms>=2'); embodiment 'panda' has 1" in err
 
 
