@@ -221,6 +221,38 @@ def run(robot_name: str, steps: int, seed: int, dt: float) -> int:
     return 0
 
 
+def step_time(embodiment: str, steps: int = 300, dt: float = 1.0 / 30.0) -> tuple[float, float]:
+    """Median CPU and wall time (us) of one controller step on ``embodiment``'s first two arms.
+
+    The transport set-up of :func:`run` (both hands on a box, a 30 cm path, the tilt
+    level always active), without the obstacle; for ``forethought bench``'s summary.
+    """
+    robot = load_embodiment(embodiment)
+    if len(robot.arms) < 2:
+        raise ValueError(f"embodiment '{embodiment}' has {len(robot.arms)} arm(s), needs 2")
+    a, b = robot.arms[0].name, robot.arms[1].name
+    base = [np.asarray(next(m.base_pose for m in robot.models if m.name == robot.arm(x).model)
+                       .position, dtype=float) for x in (a, b)]
+    mid = 0.5 * (base[0] + base[1])
+    axis = base[0] - base[1]
+    axis[2] = 0.0
+    axis /= np.linalg.norm(axis)
+    forward = np.cross(np.array([0.0, 0.0, 1.0]), axis)
+    if forward @ (-mid) < 0.0:  # toward the table centre (the origin)
+        forward = -forward
+    center = mid + 0.55 * forward + np.array([0.0, 0.0, 0.25])
+    setup = transport_setup(robot, (a, b), center, 0.15, axis, 0.3 * axis, steps * dt * 0.8)
+    ctl = CooperativeController(setup.dual, CooperativeSettings(tilt_on=0.0, tilt_off=0.0))
+    q = setup.q0.copy()
+    ctl.start(q)
+    wall: list[int] = []
+    cpu: list[int] = []
+    for i in range(steps):
+        qdot = _timed(ctl.step, (q, setup.path.sample(i * dt), dt), wall, cpu)
+        q = q + np.asarray(qdot) * dt
+    return _percentiles(cpu)[0], _percentiles(wall)[0]
+
+
 def _tasks_of(ctl: CooperativeController, q: np.ndarray, st: CooperativeState) -> list[Task]:
     """The four levels' tasks as the step builds them, for timing the solver alone."""
     s = ctl.settings

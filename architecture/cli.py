@@ -256,6 +256,13 @@ def plot_parser(sub: Any) -> None:
     q.set_defaults(func=cmd_plot)
 
 
+def cmd_bench_controller(args: argparse.Namespace) -> int:
+    from forethought.architecture.bench_controller import main as bench_controller
+
+    return bench_controller(["--steps", str(args.steps), "--seed", str(args.seed),
+                             "--dt", str(args.dt), "--robot", args.robot])
+
+
 def cmd_bench_plan(args: argparse.Namespace) -> int:
     from forethought.architecture.bench_plan import bench_plan
 
@@ -354,6 +361,14 @@ def build_parser() -> argparse.ArgumentParser:
     bp.add_argument("--obstacles", default="0-3", metavar="K or LO-HI",
                     help="obstacle counts the targets cycle through, within 0-3 (default 0-3)")
     bp.set_defaults(func=cmd_bench_plan)
+
+    bc = sub.add_parser("bench-controller", help="time the cooperative two-arm transport "
+                        "controller's step (closed loop in numpy, issue 8: median <= 200 us)")
+    bc.add_argument("--steps", type=_positive, default=2000)
+    bc.add_argument("--seed", type=_natural, default=0)
+    bc.add_argument("--dt", type=float, default=0.001, help="control period, s (default 1 kHz)")
+    bc.add_argument("--robot", default="dual_panda", help="dual_panda or dual_iiwa")
+    bc.set_defaults(func=cmd_bench_controller)
 
     e = sub.add_parser("embodiments", help="list the shipped embodiments and their capabilities")
     e.set_defaults(func=cmd_embodiments)
