@@ -9,10 +9,10 @@ below it, at ``speed``.
 
 1. **lower**: every period the summed vertical wrist force of both hands is
    compared with its mean over the first periods (``f_top``, the object in
-   the hands): a change of more than ``contact_force`` means the table takes
-   the weight;
+   the hands): a rise of more than ``contact_force`` (the wrists read the
+   load as a downward force) means the table takes the weight;
 2. **rise** slowly (``RISE_SPEED``, at most ``RISE`` m) until the wrists carry
-   the whole object again (within ``contact_force / 2`` of ``f_top``), then
+   the whole object again (less than ``contact_force / 2`` above ``f_top``), then
    ``CLEAR`` m more: the object hangs just clear of the table, a state that
    belief and reality reproduce (as ``place`` does), unlike the edge of
    contact where either world may press a little harder;
@@ -116,10 +116,13 @@ class BimanualPlace(CarryBoth):
         now = float(np.mean(self.fz[-WINDOW:]))
         if self.f_top is not None:
             change = now - self.f_top
-            if self.phase == "lower" and abs(change) > p.contact_force:
+            # Signed: the wrists read the load as a downward (negative) force, which the
+            # table's taking the weight raises; a transient the other way (the arms
+            # settling under a heavier object) is not a touchdown.
+            if self.phase == "lower" and change > p.contact_force:
                 self.phase, self.touchdown = "rise", change
                 self._new_path(RISE, RISE / RISE_SPEED)
-            elif self.phase == "rise" and abs(change) < 0.5 * p.contact_force:
+            elif self.phase == "rise" and change < 0.5 * p.contact_force:
                 self.phase = "clear"
                 self._new_path(CLEAR, 0.2)
         if self.error is None and self.phase == "lower" \
