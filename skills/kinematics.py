@@ -329,3 +329,55 @@ def kinematics_for(embodiment: EmbodimentSpec) -> dict[str, ArmKinematics]:
             _CACHE[key] = kin
         out[a.name] = kin
     return out
+
+
+#: Smallest turn (rad) of the first joint for which an aimed start (:func:`aimed_start`) is
+#: worth a second Pa solve.
+AIM_TURN = 0.2
+
+
+def aimed_start(kin: ArmKinematics, q0: np.ndarray, position: np.ndarray) -> np.ndarray | None:
+    """``q0`` (n,) rad with the first joint turned so the tip faces ``position`` (3,) m.
+
+    Pa (seed 000 eq. 6) minimises the distance to the start posture, so from a
+    start facing away it keeps the first joint where it is and folds the rest
+    of the arm round to the target, a posture that can sweep the elbow through
+    whatever is beside the base (the other arm of a two-armed robot; issue 7,
+    dual_panda seed 2: joint 1 at +2.57 rad, link 5 into the other arm). With
+    the first joint turned to the target's bearing about its own axis the
+    nearest posture is the arm stretched toward the target. None when the first
+    joint is not revolute about a near-vertical axis, when the tip or target lies
+    on that axis, or when the turn is below :data:`AIM_TURN`. The turn is taken
+    within the joint's limits (the branch nearest the start, else clipped).
+    """
+    model = kin.model
+    kind = model.joints[1].shortname()
+    axes = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+    if kind not in axes:
+        return None
+    q0 = np.asarray(q0, dtype=float)
+    pin.forwardKinematics(model, kin.data, kin.to_pin(q0))
+    frame = kin.data.oMi[1]
+    axis = np.asarray(frame.rotation)[:, axes[kind]]
+    if abs(float(axis[2])) < 0.95:
+        return None
+    origin = np.asarray(frame.translation)
+
+    def bearing(p: np.ndarray) -> np.ndarray:
+        v = np.asarray(p, dtype=float) - origin
+        return v - axis * float(np.dot(v, axis))
+
+    a, b = bearing(kin.fk(q0)[0]), bearing(position)
+    if np.linalg.norm(a) < 0.02 or np.linalg.norm(b) < 0.02:
+        return None
+    turn = float(np.arctan2(np.dot(axis, np.cross(a, b)), np.dot(a, b)))
+    i = int(np.flatnonzero(kin.perm == model.joints[1].idx_q)[0])
+    options = [q0[i] + turn + k * 2.0 * np.pi for k in (-1, 0, 1)]
+    inside = [v for v in options if kin.lower[i] <= v <= kin.upper[i]]
+    value = (min(inside, key=lambda v: abs(v - q0[i])) if inside
+             else float(np.clip(q0[i] + turn, kin.lower[i], kin.upper[i])))
+    if abs(value - q0[i]) < AIM_TURN:
+        return None
+    out = q0.copy()
+    out[i] = value
+    return out

@@ -185,8 +185,9 @@ def sample_bounds(theta0: np.ndarray, thetaf: np.ndarray, lower: np.ndarray,
     return lo, np.maximum(hi, lo)
 
 
-#: ``PostureResult.method`` of a solution of the nonlinear program (by either solver).
-NLP = "ipopt"
+#: ``PostureResult.method`` of a solution of the nonlinear program (by either solver;
+#: ``PostureResult.solver`` says which).
+NLP = "nlp"
 
 #: Interior samples of the trajectory at which Pb checks the table (seed 000, t_i of eq. 13-14).
 BOUNCE_SAMPLES = 20
@@ -273,10 +274,9 @@ def symbolic_frames(
 class PostureResult:
     """A solved posture: ``q`` (n,) rad, errors of the tip (m, rad), how it was found.
 
-    ``method`` is ``"ipopt"`` when the nonlinear program was solved and ``"dls"`` when
-    the damped-least-squares fallback was used (the name predates the SQP and callers
-    test it); ``solver`` says which solver answered: ``"sqp"``, ``"ipopt"`` (the SQP
-    failed) or ``"dls"``. ``success`` says
+    ``method`` is ``"nlp"`` (:data:`NLP`) when the nonlinear program was solved and
+    ``"dls"`` when the damped-least-squares fallback was used; ``solver`` says which
+    solver answered: ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``. ``success`` says
     whether the constraints hold within the tolerances; ``message`` says why not.
     """
 

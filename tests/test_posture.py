@@ -66,7 +66,7 @@ def test_final_posture_reaches_targets_within_limits(emb, kin, solver):
         rot = grasp_rotation(rng.uniform(-1.0, 1.0))
         res = solver.final_posture(q0, target, rot, symmetric=False)
         times.append(res.solve_time)
-        assert res.success and res.method == "ipopt" and res.solver == "sqp", res.message
+        assert res.success and res.method == "nlp" and res.solver == "sqp", res.message
         p, r = kin.fk(res.q)
         assert np.linalg.norm(p - target) < 1e-3
         np.testing.assert_allclose(r, rot, atol=1e-3)
