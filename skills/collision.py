@@ -235,9 +235,23 @@ class ArmSpheres:
         self.radii = np.array([s.radius for s in spheres], dtype=float)
         self.gripper = np.array([s.gripper for s in spheres], dtype=bool)
         self.links = tuple(s.link for s in spheres)
+        # The spheres on the tip frame's joint move rigidly with the tip: a tip pose fixes them
+        # whatever the posture (the hand, the fingers and the last link).
+        tip = model.frames[kin.frame_id(kin.arm.tip_frame)]
+        self.tip_rigid = self.joint_ids == int(tip.parentJoint)
+        place = tip.placement
+        self.tip_local = ((self.local[self.tip_rigid] - np.asarray(place.translation))
+                          @ np.asarray(place.rotation))
 
     def __len__(self) -> int:
         return len(self.spheres)
+
+    def tip_centers(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """World centres (r, 3) m of the spheres rigid with the tip (``tip_rigid``) at a tip pose.
+
+        ``position`` (3,) m and ``rotation`` (3, 3) are the tip frame's in the world.
+        """
+        return np.asarray(position, dtype=float) + self.tip_local @ np.asarray(rotation).T
 
     def centers(self, q: np.ndarray) -> np.ndarray:
         """World centres (m, 3) in m of the spheres at joint angles ``q`` (n,) rad."""
@@ -404,7 +418,28 @@ def closest_hit(spheres: ArmSpheres, q: np.ndarray, obstacles: Sequence[Obstacle
     use = np.ones(len(spheres), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     if not use.any():
         return None
-    cs = spheres.centers(q)[use]
+    return _closest(spheres, spheres.centers(q)[use], use, obstacles, table_z)
+
+
+def tip_pose_hit(spheres: ArmSpheres, position: np.ndarray, rotation: np.ndarray,
+                 obstacles: Sequence[Obstacle], table_z: float | None = None) -> Hit | None:
+    """The closest approach of the spheres rigid with the tip when the tip is at a pose.
+
+    No posture moves these spheres off where the tip pose puts them, so a
+    clearance below the margin here means no posture with the tip at
+    ``position`` (3,) m, ``rotation`` (3, 3) keeps clear (a certificate that
+    Pa with eq. 9 is infeasible, no solve needed). ``table_z`` as for
+    :func:`closest_hit`.
+    """
+    if not spheres.tip_rigid.any():
+        return None
+    return _closest(spheres, spheres.tip_centers(position, rotation), spheres.tip_rigid,
+                    obstacles, table_z)
+
+
+def _closest(spheres: ArmSpheres, cs: np.ndarray, use: np.ndarray,
+             obstacles: Sequence[Obstacle], table_z: float | None) -> Hit | None:
+    """:func:`closest_hit` of the spheres ``use`` (m,) bool whose centres are ``cs`` (k, 3)."""
     radii = spheres.radii[use]
     links = np.asarray(spheres.links)[use]
     best: Hit | None = None
