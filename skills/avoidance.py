@@ -38,9 +38,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from forethought.skills.collision import ArmSpheres, Hit, Obstacle, closest_hit, signed_distance
-from forethought.skills.kinematics import ArmKinematics
-from forethought.skills.motion import bounce_shape, minimum_jerk_shape
+from forethought.skills.collision import (
+    ArmSpheres,
+    Hit,
+    Obstacle,
+    closest_hit,
+    signed_distance,
+    tip_pose_hit,
+)
+from forethought.skills.kinematics import ArmKinematics, aimed_start
+from forethought.skills.motion import JointTrajectory, bounce_shape, minimum_jerk_shape
 from forethought.skills.posture import (
     BOUNCE_SAMPLES,
     IPOPT_PB_OPTIONS,
@@ -120,6 +127,9 @@ class AvoidingSolver:
         self.n_shapes, self.n_points = n_shapes, n_points
         n = kin.n
         self.arm_idx = np.flatnonzero(~spheres.gripper)
+        # Pa's rows leave out the spheres rigid with the tip too: eq. 7-8 fix them, and
+        # collision_free_posture has checked them at the tip pose (tip_pose_hit) already.
+        self.pa_idx = np.flatnonzero(~spheres.gripper & ~spheres.tip_rigid)
         n_obs = n_shapes * _SHAPE_PARAMS + n_points * _POINT_PARAMS
         x = ca.SX.sym("theta", n)
         # ---- Pa: theta0 (n), target (3), rotation (9), margin (1), obstacles
@@ -130,9 +140,9 @@ class AvoidingSolver:
         (p_tip, r_tip), = _frames(kin, rot, pos, [kin.arm.tip_frame])
         cs = _centers(spheres, rot, pos)
         g = pose_constraints(p_tip, r_tip, pt, rd)
-        g += [cs[i][2] - float(spheres.radii[i]) - margin for i in self.arm_idx]
+        g += [cs[i][2] - float(spheres.radii[i]) - margin for i in self.pa_idx]
         # Eq. 9 for the arm's spheres; the gripper's are fixed by the tip pose (eq. 7-8).
-        g += _obstacle_g([cs[i] for i in self.arm_idx], spheres.radii[self.arm_idx], obs,
+        g += _obstacle_g([cs[i] for i in self.pa_idx], spheres.radii[self.pa_idx], obs,
                          margin, n_shapes, n_points)
         self._pa = NlpPair("avoid_pa", {"x": x, "p": par, "f": ca.sumsqr(x - th0),
                                         "g": ca.vertcat(*g)}, SQP_PA_OPTIONS)
@@ -161,9 +171,9 @@ class AvoidingSolver:
         self.build_time = time.perf_counter() - t0
         self.build_cpu = time.process_time() - c0
 
-    def _obstacle_bounds(self, m: int, table_z: float) -> np.ndarray:
-        """Lower bounds of the table rows and the obstacle rows of ``m`` spheres."""
-        return np.concatenate([np.full(len(self.arm_idx), table_z),
+    def _obstacle_bounds(self, m: int, table_z: float, n_table: int) -> np.ndarray:
+        """Lower bounds of ``n_table`` table rows and the obstacle rows of ``m`` spheres."""
+        return np.concatenate([np.full(n_table, table_z),
                                np.ones(self.n_shapes * m), np.zeros(self.n_points * m)])
 
     def final_posture(self, theta0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
@@ -182,7 +192,7 @@ class AvoidingSolver:
         pt, rd = np.asarray(position, dtype=float), np.asarray(rotation, dtype=float)
         par = np.concatenate([th0, pt, rd.reshape(-1, order="F"), [margin],
                               _pack(shapes, points)])
-        lo = self._obstacle_bounds(len(self.arm_idx), table_z)
+        lo = self._obstacle_bounds(len(self.pa_idx), table_z, len(self.pa_idx))
         lbg = np.concatenate([np.zeros(6), [0.0, -1.5 if symmetric else 0.0], lo])
         ubg = np.concatenate([np.zeros(6), [1.5, 1.5], np.full(lo.shape, np.inf)])
         x0 = th0 if guess is None else np.clip(np.asarray(guess, dtype=float), kin.lower,
@@ -195,9 +205,14 @@ class AvoidingSolver:
             viol = float(np.max(lbg[8:] - np.asarray(sol["g"]).reshape(-1)[8:], initial=0.0))
             return ep <= position_tol and er <= rotation_tol and viol <= 1e-6
 
+        # Other SQP starts before IPOPT: the start posture itself (when warm-started
+        # elsewhere) and the first joint turned to the target (skills.kinematics.aimed_start).
+        starts = [] if guess is None else [th0]
+        aimed = aimed_start(kin, th0, pt)
+        starts += [] if aimed is None else [aimed]
         t0 = time.perf_counter()
-        sol, method, _ = self._pa.solve(holds, x0=x0, p=par, lbx=kin.lower, ubx=kin.upper,
-                                        lbg=lbg, ubg=ubg)
+        sol, method, _ = self._pa.solve(holds, starts, x0=x0, p=par, lbx=kin.lower,
+                                        ubx=kin.upper, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
         q = base._clip(np.asarray(sol["x"]).reshape(-1))
         ep, er = base._pose_errors(q, pt, rd, symmetric)
@@ -210,16 +225,29 @@ class AvoidingSolver:
     def bounce_posture(self, theta0: np.ndarray, thetaf: np.ndarray, min_heights: np.ndarray,
                        guess: np.ndarray, shapes: Sequence[Obstacle],
                        points: Sequence[Obstacle], *, table_z: float,
-                       margin: float) -> PostureResult:
-        """Solve Pb with eq. 13 (see :meth:`skills.posture.PostureSolver.bounce_posture`)."""
+                       margin: float, cull: bool = True) -> PostureResult:
+        """Solve Pb with eq. 13 (see :meth:`skills.posture.PostureSolver.bounce_posture`).
+
+        Obstacles that stay more than :data:`PB_NEAR` beyond the margin from every
+        arm sphere along both the direct path and the path through ``guess`` are
+        left out (a broad phase): the program of the remaining count, with fewer
+        rows, is solved instead. The caller checks the planned path exactly.
+        """
         kin = self.kin
         th0, thf = np.asarray(theta0, dtype=float), np.asarray(thetaf, dtype=float)
+        if cull:
+            near_s, near_p = near_path(self.spheres, th0, thf, np.asarray(guess, dtype=float),
+                                       shapes, points, margin + PB_NEAR)
+            if (len(near_s), len(near_p)) != (self.n_shapes, self.n_points):
+                solver = avoiding_solver_for(kin, self.spheres, len(near_s), len(near_p))
+                return solver.bounce_posture(th0, thf, min_heights, guess, near_s, near_p,
+                                             table_z=table_z, margin=margin, cull=False)
         heights = np.asarray(min_heights, dtype=float)
         k = len(kin.clearance_frames)
         if heights.shape != (k,):
             raise ValueError(f"min_heights: expected shape ({k},), got {heights.shape}")
         count = BOUNCE_SAMPLES // OBSTACLE_STRIDE
-        lo = self._obstacle_bounds(len(self.spheres), table_z)
+        lo = self._obstacle_bounds(len(self.spheres), table_z, len(self.arm_idx))
         # g holds the table rows of every sample, then the obstacle rows of every sample.
         n_t = len(self.arm_idx)
         lbg = np.concatenate([np.tile(heights, BOUNCE_SAMPLES), np.full(n_t * count, table_z),
@@ -239,6 +267,34 @@ class AvoidingSolver:
         msg = "" if solved else (f"no solver found a collision-free bounce posture "
                                  f"({self._pb.status})")
         return PostureResult(q, solved, NLP, solve_time=elapsed, message=msg, solver=method)
+
+
+#: Pb leaves out obstacles farther than this (m) beyond the margin from the arm along both the
+#: direct path and the path through the initial guess (see AvoidingSolver.bounce_posture).
+PB_NEAR = 0.08
+#: Instants (including both ends) at which near_path measures the two paths.
+NEAR_SAMPLES = 11
+
+
+def near_path(spheres: ArmSpheres, theta0: np.ndarray, thetaf: np.ndarray, guess: np.ndarray,
+              shapes: Sequence[Obstacle], points: Sequence[Obstacle], reach: float
+              ) -> tuple[list[Obstacle], list[Obstacle]]:
+    """The ``shapes`` and ``points`` some arm sphere comes within ``reach`` (m) of.
+
+    Measured by the exact signed distances (:func:`skills.collision.signed_distance`)
+    at :data:`NEAR_SAMPLES` instants of the direct movement from ``theta0`` to
+    ``thetaf`` and of the one bouncing through ``guess`` (all (n,) rad, seed 000 eq. 3-5).
+    """
+    taus = np.linspace(0.0, 1.0, NEAR_SAMPLES)
+    qs = np.vstack([JointTrajectory(theta0, thetaf, 1.0).sample(taus)[0],
+                    JointTrajectory(theta0, thetaf, 1.0, guess).sample(taus)[0]])
+    cs = np.vstack([spheres.centers(q) for q in qs])
+    radii = np.tile(spheres.radii, len(qs))
+
+    def near(o: Obstacle) -> bool:
+        return float(np.min(signed_distance(cs, radii, o))) < reach
+
+    return [o for o in shapes if near(o)], [o for o in points if near(o)]
 
 
 def _frames(kin: ArmKinematics, rot: list[ca.SX], pos: list[ca.SX],
@@ -287,28 +343,34 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
         The closest sphere-obstacle pair at ``q`` (None without obstacles).
     """
     t0 = time.perf_counter()
-    base = solver_for(kin).final_posture(theta0, position, rotation)
+    position, rotation = np.asarray(position, dtype=float), np.asarray(rotation, dtype=float)
+    # Eq. 8 accepts either half turn of a parallel gripper. The spheres rigid with the tip
+    # (hand, fingers, last link) sit where the tip pose puts them whatever the posture, and
+    # they are not symmetric: a half turn where they come within the margin is excluded
+    # before any solve, and with both excluded no posture satisfies eq. 9 (fail fast).
+    turns = [rotation, rotation @ _FLIP]
+    rigid = [tip_pose_hit(spheres, position, r, obstacles, table_z) for r in turns]
+    clear = [h is None or h.clearance >= margin - 1e-4 for h in rigid]
+    if not any(clear):
+        first = rigid[0]
+        assert first is not None
+        q0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
+        res = PostureResult(q0, False, NLP, message=f"at this grasp pose the gripper would hit "
+                                                    f"(at either half turn about its axis): "
+                                                    f"{first.message()}")
+        return _with(res, first, 0.0, time.perf_counter() - t0), first
+    symmetric = all(clear)
+    if not symmetric:
+        rotation = turns[clear.index(True)]
+    base = solver_for(kin).final_posture(theta0, position, rotation, symmetric=symmetric)
     hit = closest_hit(spheres, base.q, obstacles, table_z)
+    if not base.success and not symmetric:
+        blocked = rigid[clear.index(False)]
+        assert blocked is not None
+        base = replace(base, message=f"{base.message}; at the other half turn about its axis "
+                                     f"the gripper would hit: {blocked.message()}")
     if not base.success or hit is None or hit.clearance >= margin - 1e-4:
         return _with(base, hit, 0.0, time.perf_counter() - t0), hit
-    # The hand and fingers ride on the tip: where the tip pose puts them, no posture moves them.
-    grip = closest_hit(spheres, base.q, obstacles, None, spheres.gripper)
-    symmetric = True
-    if grip is not None and grip.clearance < margin - 1e-4:
-        # Eq. 8 accepts either half turn of a parallel gripper: the hand's spheres are not
-        # symmetric, so the other branch may keep the margin where this one does not.
-        _, r_sol = kin.fk(base.q)
-        other = rotation @ _FLIP if float(r_sol[:, 0] @ rotation[:, 0]) > 0 else rotation
-        alt = solver_for(kin).final_posture(theta0, position, other, symmetric=False)
-        grip2 = closest_hit(spheres, alt.q, obstacles, None, spheres.gripper)
-        if not alt.success or (grip2 is not None and grip2.clearance < margin - 1e-4):
-            res = replace(base, success=False, message=f"at this grasp pose the gripper would "
-                                                       f"hit: {grip.message()}")
-            return _with(res, grip, 0.0, time.perf_counter() - t0), grip
-        base, rotation, symmetric = alt, other, False
-        hit = closest_hit(spheres, base.q, obstacles, table_z)
-        if hit is None or hit.clearance >= margin - 1e-4:
-            return _with(base, hit, 0.0, time.perf_counter() - t0), hit
     cs = spheres.centers(base.q)
     near = [o for o in obstacles
             if float(np.min(signed_distance(cs, spheres.radii, o))) < margin + NEAR]

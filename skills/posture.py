@@ -53,7 +53,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from forethought.skills.kinematics import ArmKinematics, rotation_error
+from forethought.skills.kinematics import ArmKinematics, aimed_start, rotation_error
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 
 _IPOPT_OPTIONS: dict[str, Any] = {
@@ -125,21 +125,32 @@ class NlpPair:
         self.iterations = 0
         self.cpu_times: list[float] = []  # s, process time of each solve (for benchmarks)
 
-    def solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
-        """(solution, "sqp" or "ipopt", whether the solver reported success)."""
+    def solve(self, accept: Any, starts: Sequence[np.ndarray] = (),
+              **args: Any) -> tuple[dict[str, Any], str, bool]:
+        """(solution, "sqp" or "ipopt", whether the solver reported success).
+
+        The SQP runs from ``args['x0']`` and then from each of ``starts`` (other
+        initial points of the same program) until one answer is accepted; IPOPT
+        runs from ``x0`` only when none is.
+        """
         c0 = time.process_time()
         try:
-            return self._solve(accept, **args)
+            return self._solve(accept, starts, **args)
         finally:
             self.cpu_times.append(time.process_time() - c0)
 
-    def _solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
-        sol = self.sqp(**args)
-        st = self.sqp.stats()
-        self.status = str(st.get("return_status", "?"))
-        self.iterations = int(st.get("iter_count", 0))
-        if bool(st.get("success", False)) and accept(sol):
-            return sol, "sqp", True
+    def _solve(self, accept: Any, starts: Sequence[np.ndarray],
+               **args: Any) -> tuple[dict[str, Any], str, bool]:
+        self.iterations = 0
+        statuses = []
+        for x0 in [args["x0"], *starts]:
+            sol = self.sqp(**dict(args, x0=x0))
+            st = self.sqp.stats()
+            statuses.append(str(st.get("return_status", "?")))
+            self.status = statuses[0] if len(statuses) == 1 else ", ".join(statuses)
+            self.iterations += int(st.get("iter_count", 0))
+            if bool(st.get("success", False)) and accept(sol):
+                return sol, "sqp", True
         sol = self.ipopt(**args)
         st = self.ipopt.stats()
         self.status = f"SQP: {self.status}; IPOPT: {st.get('return_status', '?')}"
@@ -395,9 +406,12 @@ class PostureSolver:
             ep, er = self._pose_errors(q, pt, rd, symmetric)
             return ep <= position_tol and er <= rotation_tol
 
+        # A second SQP start with the first joint turned to the target before IPOPT: from a
+        # start facing away the SQP's steps can stall (the linearised program has no step).
+        aimed = aimed_start(kin, x0, pt)
         t0 = time.perf_counter()
-        sol, method, _ = self._pa.solve(holds, x0=x0, p=par, lbx=kin.lower, ubx=kin.upper,
-                                        lbg=lbg, ubg=ubg)
+        sol, method, _ = self._pa.solve(holds, [] if aimed is None else [aimed], x0=x0, p=par,
+                                        lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
         status = self._pa.status
         q = self._clip(np.asarray(sol["x"]).reshape(-1))

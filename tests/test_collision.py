@@ -145,7 +145,7 @@ def test_pa_reports_a_gripper_that_would_hit_a_neighbour_at_the_grasp() -> None:
 
 
 def test_dual_panda_left_arm_never_takes_a_posture_through_the_right_arm() -> None:
-    """The obstacle-free posture puts the left arm's link 4 into the right arm (28 mm deep)."""
+    """The obstacle-free posture puts the left arm's link 6 into the right arm (39 mm deep)."""
     from forethought.architecture.interfaces import ArmState, RobotState
     from forethought.skills.collision import other_arm_obstacles
 
@@ -156,11 +156,13 @@ def test_dual_panda_left_arm_never_takes_a_posture_through_the_right_arm() -> No
                              for a in emb.arms}, {})
     obs = other_arm_obstacles(emb, "left", state)
     assert obs and all(o.name.startswith("arm 'right' link ") for o in obs)
-    home, target = np.asarray(emb.arm("left").home), np.array([0.1, -0.2, 0.05])
-    free = solver_for(kin).final_posture(home, target, grasp_rotation(0.0))
+    # (The target of this test was (0.1, -0.2, 0.05) at yaw 0 while Pa's SQP stalled there and
+    # the DLS fallback went through the right arm; a second SQP start now solves it clear.)
+    home, target, yaw = np.asarray(emb.arm("left").home), np.array([-0.056, -0.169, 0.121]), 0.343
+    free = solver_for(kin).final_posture(home, target, grasp_rotation(yaw))
     before = closest_hit(sph, free.q, obs, 0.0)
     assert free.success and before is not None and before.clearance < -0.01
-    res, hit = collision_free_posture(kin, sph, home, target, grasp_rotation(0.0), obs,
+    res, hit = collision_free_posture(kin, sph, home, target, grasp_rotation(yaw), obs,
                                       table_z=0.0, margin=sph.margin)
     if res.success:
         assert hit is not None and hit.clearance >= sph.margin - 1e-3
