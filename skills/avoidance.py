@@ -127,9 +127,7 @@ class AvoidingSolver:
         self.n_shapes, self.n_points = n_shapes, n_points
         n = kin.n
         self.arm_idx = np.flatnonzero(~spheres.gripper)
-        # Pa's rows leave out the spheres rigid with the tip too: eq. 7-8 fix them, and
-        # collision_free_posture has checked them at the tip pose (tip_pose_hit) already.
-        self.pa_idx = np.flatnonzero(~spheres.gripper & ~spheres.tip_rigid)
+        self.pa_idx = self.arm_idx
         n_obs = n_shapes * _SHAPE_PARAMS + n_points * _POINT_PARAMS
         x = ca.SX.sym("theta", n)
         # ---- Pa: theta0 (n), target (3), rotation (9), margin (1), obstacles

@@ -71,6 +71,9 @@ _SQP_QUIET: dict[str, Any] = {
     "print_time": 0, "print_header": False, "print_iteration": False, "print_status": False,
     "error_on_fail": False, "max_iter": 100,
 }
+#: Iterations of one QP of Pa's SQP: qrqp can cycle on a degenerate QP (0.3-0.7 s seen, its
+#: default cap is 1000); a capped QP counts as a failed SQP start.
+QRQP_MAX_ITER = 50
 #: Pa: casadi's SQP with the exact Hessian of the Lagrangian, reflected to positive definite
 #: where the constraint curvature makes it indefinite, and the active-set QP solver qrqp.
 #: IPOPT spends about 1 ms per iteration on its own bookkeeping for these 7-variable
@@ -78,7 +81,7 @@ _SQP_QUIET: dict[str, Any] = {
 SQP_PA_OPTIONS: dict[str, Any] = dict(
     _SQP_QUIET, qpsol="qrqp", convexify_strategy="eigen-reflect",
     qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
-                   "error_on_fail": False})
+                   "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
 #: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
 #: of the many sample constraints is left out; it costs more to evaluate than the
 #: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of

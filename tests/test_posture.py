@@ -179,3 +179,69 @@ def test_sample_bounds_are_the_joint_limits_at_the_samples(emb, kin, solver):
             qs = samples(out)
             assert np.any(qs < kin.lower - 1e-9) or np.any(qs > kin.upper + 1e-9) or (
                 out[k] < kin.lower[k] or out[k] > kin.upper[k])
+
+
+def test_a_tip_pose_whose_hand_would_hit_fails_before_any_solve(emb, kin, solver):
+    """The hand, fingers and last link ride on the tip pose: tip_pose_hit is where they are at
+    every posture with the tip there, so a box around the grasp point rules out both half
+    turns without solving Pa (collision_free_posture reports it, no solver ran)."""
+    from forethought.skills.avoidance import collision_free_posture
+    from forethought.skills.collision import arm_spheres, closest_hit, object_obstacle, tip_pose_hit
+
+    sph = arm_spheres(emb, "arm")
+    q0, target, rot = np.array(emb.arm("arm").home), np.array([0.1, 0.0, 0.1]), grasp_rotation(0.4)
+    box = object_obstacle("block", "box", (0.12, 0.12, 0.06), tuple(target), (0, 0, 0, 1))
+    free = solver.final_posture(q0, target, rot)
+    assert free.success
+    _, r_free = kin.fk(free.q)
+    at_pose = tip_pose_hit(sph, target, r_free, [box], 0.0)
+    exact = closest_hit(sph, free.q, [box], 0.0, sph.tip_rigid)
+    assert at_pose is not None and exact is not None
+    assert (at_pose.link, at_pose.obstacle) == (exact.link, exact.obstacle)
+    assert abs(at_pose.clearance - exact.clearance) < 1e-6 and at_pose.clearance < 0
+    res, hit = collision_free_posture(kin, sph, q0, target, rot, [box], table_z=0.0,
+                                      margin=sph.margin)
+    assert not res.success and res.solver == "" and res.extra["constrained"] == 0.0
+    assert "the gripper would hit (at either half turn about its axis): collision: arm link " \
+           "panda_" in res.message and "with block" in res.message
+    assert hit is not None and hit.clearance < 0
+
+
+def test_a_second_sqp_start_aimed_at_the_target_solves_where_the_first_stalls():
+    """dual_panda's left arm from home to (0.1, -0.2, 0.05): the SQP from home stalls (no step
+    from the linearised program) and IPOPT called it infeasible; from the first joint turned
+    to the target (kinematics.aimed_start) the SQP solves Pa."""
+    from forethought.architecture.embodiment import load_embodiment
+
+    dual = load_embodiment("dual_panda")
+    kin = kinematics_for(dual)["left"]
+    home, target = np.asarray(dual.arm("left").home), np.array([0.1, -0.2, 0.05])
+    res = solver_for(kin).final_posture(home, target, grasp_rotation(0.0))
+    status = solver_for(kin)._pa.status
+    assert res.success and res.method == "nlp" and res.solver == "sqp", res.message
+    assert status.startswith("Search_Direction_Becomes_Too_Small, "), status
+    assert res.position_error < 1e-3 and res.rotation_error < 1e-2
+
+
+def test_pb_leaves_out_obstacles_far_from_both_paths(emb, kin, solver):
+    """The broad phase of Pb: a box 1.5 m away changes nothing (the program without it gives
+    the same θb), a box on the direct path is kept."""
+    from forethought.skills.avoidance import PB_NEAR, avoiding_solver_for, near_path
+    from forethought.skills.collision import arm_spheres, object_obstacle
+
+    sph = arm_spheres(emb, "arm")
+    q0 = np.array(emb.arm("arm").home)
+    start = solver.final_posture(q0, np.array([0.25, -0.3, 0.03]), grasp_rotation(0.0)).q
+    goal = solver.final_posture(start, np.array([-0.1, 0.35, 0.03]), grasp_rotation(1.0)).q
+    bounds = clearance_bounds(kin, start, goal, 0.0, 0.02)
+    mid, _ = kin.fk(JointTrajectory(start, goal, 1.0).sample(0.5)[0])
+    far = object_obstacle("far", "box", (0.1, 0.1, 0.1), (1.5, 1.5, 0.05), (0, 0, 0, 1))
+    on = object_obstacle("on", "box", (0.05, 0.05, 0.05), tuple(mid), (0, 0, 0, 1))
+    kept, _ = near_path(sph, start, goal, start, [far, on], [], sph.margin + PB_NEAR)
+    assert [o.name for o in kept] == ["on"]
+    with_far = avoiding_solver_for(kin, sph, 1, 0).bounce_posture(
+        start, goal, bounds, start, [far], [], table_z=0.0, margin=sph.margin)
+    without = avoiding_solver_for(kin, sph, 0, 0).bounce_posture(
+        start, goal, bounds, start, [], [], table_z=0.0, margin=sph.margin)
+    assert with_far.success and without.success
+    np.testing.assert_array_equal(with_far.q, without.q)
