@@ -235,13 +235,24 @@ class ArmSpheres:
         self.radii = np.array([s.radius for s in spheres], dtype=float)
         self.gripper = np.array([s.gripper for s in spheres], dtype=bool)
         self.links = tuple(s.link for s in spheres)
-        # The spheres on the tip frame's joint move rigidly with the tip: a tip pose fixes them
-        # whatever the posture (the hand, the fingers and the last link).
         tip = model.frames[kin.frame_id(kin.arm.tip_frame)]
-        self.tip_rigid = self.joint_ids == int(tip.parentJoint)
-        place = tip.placement
-        self.tip_local = ((self.local[self.tip_rigid] - np.asarray(place.translation))
-                          @ np.asarray(place.rotation))
+        self._tip_joint = int(tip.parentJoint)
+        self._tip_place = (np.asarray(tip.placement.translation).copy(),
+                           np.asarray(tip.placement.rotation).copy())
+
+    # Derived from joint_ids and local when asked: skills.held extends a copy's arrays with
+    # the held object's spheres (on the tip's joint, so rigid with the tip too).
+    @property
+    def tip_rigid(self) -> np.ndarray:
+        """(m,) bool: the spheres on the tip frame's joint, which move rigidly with the tip (a
+        tip pose fixes them whatever the posture: the hand, the fingers, the last link)."""
+        return np.asarray(self.joint_ids == self._tip_joint)
+
+    @property
+    def tip_local(self) -> np.ndarray:
+        """(r, 3) m: centres of the ``tip_rigid`` spheres in the tip frame."""
+        t, r = self._tip_place
+        return np.asarray((self.local[self.tip_rigid] - t) @ r)
 
     def __len__(self) -> int:
         return len(self.spheres)

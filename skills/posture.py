@@ -290,7 +290,9 @@ class PostureResult:
 
     ``method`` is ``"nlp"`` (:data:`NLP`) when the nonlinear program was solved and
     ``"dls"`` when the damped-least-squares fallback was used; ``solver`` says which
-    solver answered: ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``. ``success`` says
+    solver answered: ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``, or ``""`` when
+    none ran (:func:`skills.avoidance.collision_free_posture` ruled the tip pose out by the
+    spheres rigid with the tip). ``success`` says
     whether the constraints hold within the tolerances; ``message`` says why not.
     """
 

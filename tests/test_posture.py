@@ -203,7 +203,7 @@ def test_a_tip_pose_whose_hand_would_hit_fails_before_any_solve(emb, kin, solver
                                       margin=sph.margin)
     assert not res.success and res.solver == "" and res.extra["constrained"] == 0.0
     assert "the gripper would hit (at either half turn about its axis): collision: arm link " \
-           "panda_" in res.message and "with block" in res.message
+           "panda_" in res.message and "with object 'block'" in res.message
     assert hit is not None and hit.clearance < 0
 
 
@@ -238,7 +238,7 @@ def test_pb_leaves_out_obstacles_far_from_both_paths(emb, kin, solver):
     far = object_obstacle("far", "box", (0.1, 0.1, 0.1), (1.5, 1.5, 0.05), (0, 0, 0, 1))
     on = object_obstacle("on", "box", (0.05, 0.05, 0.05), tuple(mid), (0, 0, 0, 1))
     kept, _ = near_path(sph, start, goal, start, [far, on], [], sph.margin + PB_NEAR)
-    assert [o.name for o in kept] == ["on"]
+    assert [o.name for o in kept] == ["object 'on'"]
     with_far = avoiding_solver_for(kin, sph, 1, 0).bounce_posture(
         start, goal, bounds, start, [far], [], table_z=0.0, margin=sph.margin)
     without = avoiding_solver_for(kin, sph, 0, 0).bounce_posture(
