@@ -244,5 +244,5 @@ def test_pb_leaves_out_obstacles_far_from_both_paths(emb, kin, solver):
     without = avoiding_solver_for(kin, sph, 0, 0).bounce_posture(
         start, goal, bounds, start, [], [], table_z=0.0, margin=sph.margin)
     assert with_far.success and without.success
-    # (Equal to the last bits but for qpOASES, whose active set carries over between solves.)
+    # (Equal but for the last bits: the QP solver starts from what its previous solve left.)
     np.testing.assert_allclose(with_far.q, without.q, rtol=0, atol=1e-12)
