@@ -381,3 +381,53 @@ def aimed_start(kin: ArmKinematics, q0: np.ndarray, position: np.ndarray) -> np.
     out = q0.copy()
     out[i] = value
     return out
+
+
+def aimed_wrist(kin: ArmKinematics, q0: np.ndarray, rotation: np.ndarray, *,
+                symmetric: bool = True) -> np.ndarray | None:
+    """``q0`` (n,) rad with the last joint turned so the tip's x axis meets the target's.
+
+    ``rotation`` (3, 3) is the target tip rotation; the tip's x axis and the
+    target's (or its opposite, with ``symmetric``: a parallel gripper's half
+    turn) are compared in the plane normal to the last joint's axis, and the
+    joint takes the turn between them, within its limits (the nearest option,
+    else clipped). A start for Pa's SQP (seed 000 eq. 6-8) where the
+    orientation branch rows of a strict half turn leave it no step from θ0.
+    None when the last joint is not revolute, its axis lies along the tip's x
+    axis, or the turn is below :data:`AIM_TURN`.
+    """
+    model = kin.model
+    j = model.njoints - 1
+    kind = model.joints[j].shortname()
+    axes = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+    if kind not in axes:
+        return None
+    q0 = np.asarray(q0, dtype=float)
+    _, r_tip = kin.fk(q0)  # also leaves the joint placements of q0 in kin.data
+    axis = np.asarray(kin.data.oMi[j].rotation)[:, axes[kind]]
+
+    def flat(v: np.ndarray) -> np.ndarray:
+        return v - axis * float(np.dot(v, axis))
+
+    a = flat(r_tip[:, 0])
+    if np.linalg.norm(a) < 0.2:
+        return None
+    goals = [np.asarray(rotation, dtype=float)[:, 0]]
+    goals += [-goals[0]] if symmetric else []
+    i = int(np.flatnonzero(kin.perm == model.joints[j].idx_q)[0])
+    options = []
+    for g in goals:
+        b = flat(g)
+        if np.linalg.norm(b) < 0.2:
+            continue
+        turn = float(np.arctan2(np.dot(axis, np.cross(a, b)), np.dot(a, b)))
+        options += [q0[i] + turn + k * 2.0 * np.pi for k in (-1, 0, 1)]
+    inside = [v for v in options if kin.lower[i] <= v <= kin.upper[i]]
+    if not inside:
+        return None
+    value = min(inside, key=lambda v: abs(v - q0[i]))
+    if abs(value - q0[i]) < AIM_TURN:
+        return None
+    out = q0.copy()
+    out[i] = value
+    return out

@@ -53,7 +53,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from forethought.skills.kinematics import ArmKinematics, aimed_start, rotation_error
+from forethought.skills.kinematics import ArmKinematics, aimed_start, aimed_wrist, rotation_error
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 
 _IPOPT_OPTIONS: dict[str, Any] = {
@@ -82,6 +82,13 @@ SQP_PA_OPTIONS: dict[str, Any] = dict(
     _SQP_QUIET, qpsol="qrqp", convexify_strategy="eigen-reflect",
     qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
                    "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
+#: Pa with the obstacle rows of eq. 9 (about 70 inequalities): the same SQP with the dense QP
+#: solver qpOASES, whose QPs take a fraction of qrqp's ~1 ms there (measured).
+#: It can cycle where qrqp converges (panda bench target 35), so it stops at 30 iterations
+#: and the qrqp SQP (SQP_PA_OPTIONS) runs from the same start before IPOPT.
+SQP_PA_OBSTACLE_OPTIONS: dict[str, Any] = dict(
+    SQP_PA_OPTIONS, qpsol="qpoases", max_iter=30,
+    qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
 #: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
 #: of the many sample constraints is left out; it costs more to evaluate than the
 #: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of
@@ -120,9 +127,13 @@ class NlpPair:
     """
 
     def __init__(self, name: str, nlp: dict[str, ca.SX], sqp_options: dict[str, Any],
-                 ipopt_options: dict[str, Any] | None = None) -> None:
+                 ipopt_options: dict[str, Any] | None = None,
+                 second_sqp_options: dict[str, Any] | None = None) -> None:
         with _quiet_stdout():  # qpOASES prints its licence banner when a QP is created
             self.sqp = ca.nlpsol(name + "_sqp", "sqpmethod", nlp, sqp_options)
+            # Optionally a second SQP (other options, e.g. another QP solver) from x0 before IPOPT.
+            self.sqp2 = (None if second_sqp_options is None
+                         else ca.nlpsol(name + "_sqp2", "sqpmethod", nlp, second_sqp_options))
         self.ipopt = ca.nlpsol(name + "_ipopt", "ipopt", nlp, ipopt_options or _IPOPT_OPTIONS)
         self.status = ""
         self.iterations = 0
@@ -132,9 +143,10 @@ class NlpPair:
               **args: Any) -> tuple[dict[str, Any], str, bool]:
         """(solution, "sqp" or "ipopt", whether the solver reported success).
 
-        The SQP runs from ``args['x0']`` and then from each of ``starts`` (other
-        initial points of the same program) until one answer is accepted; IPOPT
-        runs from ``x0`` only when none is.
+        The SQP runs from ``args['x0']`` (then the second SQP, if built, from there
+        too) and then from each of ``starts`` (other initial points of the same
+        program) until one answer is accepted; IPOPT runs from ``x0`` only when
+        none is.
         """
         c0 = time.process_time()
         try:
@@ -145,12 +157,15 @@ class NlpPair:
     def _solve(self, accept: Any, starts: Sequence[np.ndarray],
                **args: Any) -> tuple[dict[str, Any], str, bool]:
         self.iterations = 0
-        statuses = []
-        for x0 in [args["x0"], *starts]:
-            sol = self.sqp(**dict(args, x0=x0))
-            st = self.sqp.stats()
+        statuses: list[str] = []
+        # The first SQP from x0, the second SQP from x0, then the first from the other starts.
+        runs = [(self.sqp, args["x0"])] + ([] if self.sqp2 is None else [(self.sqp2, args["x0"])])
+        runs += [(self.sqp, x) for x in starts]
+        for solver, x0 in runs:
+            sol = solver(**dict(args, x0=x0))
+            st = solver.stats()
             statuses.append(str(st.get("return_status", "?")))
-            self.status = statuses[0] if len(statuses) == 1 else ", ".join(statuses)
+            self.status = ", ".join(statuses)
             self.iterations += int(st.get("iter_count", 0))
             if bool(st.get("success", False)) and accept(sol):
                 return sol, "sqp", True
@@ -413,10 +428,15 @@ class PostureSolver:
 
         # A second SQP start with the first joint turned to the target before IPOPT: from a
         # start facing away the SQP's steps can stall (the linearised program has no step).
+        # A third with the last joint also turned so the tip's x axis meets the target's: with
+        # one half turn only (symmetric False) the branch row can leave the SQP no step.
         aimed = aimed_start(kin, x0, pt)
+        starts = [] if aimed is None else [aimed]
+        wrist = aimed_wrist(kin, x0 if aimed is None else aimed, rd, symmetric=symmetric)
+        starts += [] if wrist is None else [wrist]
         t0 = time.perf_counter()
-        sol, method, _ = self._pa.solve(holds, [] if aimed is None else [aimed], x0=x0, p=par,
-                                        lbx=kin.lower, ubx=kin.upper, lbg=lbg, ubg=ubg)
+        sol, method, _ = self._pa.solve(holds, starts, x0=x0, p=par, lbx=kin.lower,
+                                        ubx=kin.upper, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
         status = self._pa.status
         q = self._clip(np.asarray(sol["x"]).reshape(-1))
