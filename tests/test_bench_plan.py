@@ -42,7 +42,8 @@ def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureF
     assert lines[start] == "bench-plan: embodiment panda (arm arm), 8 problems, seed 3"
     body = lines[start + 1:]
     built = [m for ln in body if (m := BUILT.match(ln))]
-    assert built and all(float(m["t"]) > 0 for m in built)
+    # A "built once" line per solver the process had not built yet (other tests may have).
+    assert all(float(m["t"]) > 0 for m in built)
     rest = [ln for ln in body if not BUILT.match(ln) and not FAILED.match(ln)]
     feasible_times = [ln for ln in rest if ln.startswith("    Pa on the feasible targets: ")]
     rest = [ln for ln in rest if ln not in feasible_times]
