@@ -21,6 +21,11 @@ the clearance ``m`` of the embodiment's ``[collision]`` section:
   other than the gripper's (the tip and fingers keep their own table bounds,
   as in :mod:`skills.posture`).
 
+The spheres rigid with the tip (hand, fingers, last link, a held object) are
+where the tip pose puts them at every posture, so a tip pose where they come
+within the margin rules Pa with eq. 9 out before any solve
+(:func:`skills.collision.tip_pose_hit`, :func:`collision_free_posture`).
+
 The programs are built once per arm and obstacle count (the obstacles are
 casadi parameters) and cached (:func:`avoiding_solver_for`); a call passes
 the current poses and warm-starts from the caller's guess. The smooth bounds

@@ -33,7 +33,11 @@ The kinematics are casadi expressions built here from the pinocchio model
 (joint placements, joint types, frame placements), because the pip wheel of
 pinocchio has no ``pinocchio.casadi`` (LIBRARY-NOTES). Each program is solved
 by casadi's ``sqpmethod`` and, when that fails, by IPOPT (:class:`NlpPair`):
-the same cost and constraints, a cheaper method for 7 variables. Pb's joint
+the same cost and constraints, a cheaper method for 7 variables. Before IPOPT,
+Pa's SQP is tried from other initial points of the same program (the first
+joint turned to the target, :func:`skills.kinematics.aimed_start`, then the
+last joint turned to the target's yaw, :func:`skills.kinematics.aimed_wrist`):
+only the starting point changes, never the cost (eq. 6) or the constraints. Pb's joint
 limits at the samples (eq. 12) are passed as the equivalent bounds on θb
 (:func:`sample_bounds`). Each solver is built once per arm and process
 (:func:`solver_for`); the solvers' output is silenced.
