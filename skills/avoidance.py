@@ -360,9 +360,9 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
         first = rigid[0]
         assert first is not None
         q0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
-        res = PostureResult(q0, False, NLP, message=f"at this grasp pose the gripper would hit "
-                                                    f"(at either half turn about its axis): "
-                                                    f"{first.message()}")
+        res = PostureResult(q0, False, NLP, message=f"at this grasp pose the gripper would hit: "
+                                                    f"{first.message()}, and at the other half "
+                                                    f"turn about its axis too")
         return _with(res, first, 0.0, time.perf_counter() - t0), first
     symmetric = all(clear)
     if not symmetric:

@@ -202,8 +202,8 @@ def test_a_tip_pose_whose_hand_would_hit_fails_before_any_solve(emb, kin, solver
     res, hit = collision_free_posture(kin, sph, q0, target, rot, [box], table_z=0.0,
                                       margin=sph.margin)
     assert not res.success and res.solver == "" and res.extra["constrained"] == 0.0
-    assert "the gripper would hit (at either half turn about its axis): collision: arm link " \
-           "panda_" in res.message and "with object 'block'" in res.message
+    assert "the gripper would hit: collision: arm link panda_" in res.message
+    assert "with object 'block'" in res.message and "at the other half turn" in res.message
     assert hit is not None and hit.clearance < 0
 
 
