@@ -33,7 +33,11 @@ The kinematics are casadi expressions built here from the pinocchio model
 (joint placements, joint types, frame placements), because the pip wheel of
 pinocchio has no ``pinocchio.casadi`` (LIBRARY-NOTES). Each program is solved
 by casadi's ``sqpmethod`` and, when that fails, by IPOPT (:class:`NlpPair`):
-the same cost and constraints, a cheaper method for 7 variables. Pb's joint
+the same cost and constraints, a cheaper method for 7 variables. Before IPOPT,
+Pa's SQP is tried from other initial points of the same program (the first
+joint turned to the target, :func:`skills.kinematics.aimed_start`, then the
+last joint turned to the target's yaw, :func:`skills.kinematics.aimed_wrist`):
+only the starting point changes, never the cost (eq. 6) or the constraints. Pb's joint
 limits at the samples (eq. 12) are passed as the equivalent bounds on θb
 (:func:`sample_bounds`). Each solver is built once per arm and process
 (:func:`solver_for`); the solvers' output is silenced.
@@ -53,7 +57,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from forethought.skills.kinematics import ArmKinematics, rotation_error
+from forethought.skills.kinematics import ArmKinematics, aimed_start, aimed_wrist, rotation_error
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 
 _IPOPT_OPTIONS: dict[str, Any] = {
@@ -71,6 +75,9 @@ _SQP_QUIET: dict[str, Any] = {
     "print_time": 0, "print_header": False, "print_iteration": False, "print_status": False,
     "error_on_fail": False, "max_iter": 100,
 }
+#: Iterations of one QP of Pa's SQP: qrqp can cycle on a degenerate QP (0.3-0.7 s seen, its
+#: default cap is 1000); a capped QP counts as a failed SQP start.
+QRQP_MAX_ITER = 50
 #: Pa: casadi's SQP with the exact Hessian of the Lagrangian, reflected to positive definite
 #: where the constraint curvature makes it indefinite, and the active-set QP solver qrqp.
 #: IPOPT spends about 1 ms per iteration on its own bookkeeping for these 7-variable
@@ -78,7 +85,14 @@ _SQP_QUIET: dict[str, Any] = {
 SQP_PA_OPTIONS: dict[str, Any] = dict(
     _SQP_QUIET, qpsol="qrqp", convexify_strategy="eigen-reflect",
     qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
-                   "error_on_fail": False})
+                   "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
+#: Pa with the obstacle rows of eq. 9 (about 70 inequalities): the same SQP with the dense QP
+#: solver qpOASES, whose QPs take a fraction of qrqp's ~1 ms there (measured).
+#: It can cycle where qrqp converges (panda bench target 35), so it stops at 30 iterations
+#: and the qrqp SQP (SQP_PA_OPTIONS) runs from the same start before IPOPT.
+SQP_PA_OBSTACLE_OPTIONS: dict[str, Any] = dict(
+    SQP_PA_OPTIONS, qpsol="qpoases", max_iter=30,
+    qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
 #: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
 #: of the many sample constraints is left out; it costs more to evaluate than the
 #: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of
@@ -117,29 +131,48 @@ class NlpPair:
     """
 
     def __init__(self, name: str, nlp: dict[str, ca.SX], sqp_options: dict[str, Any],
-                 ipopt_options: dict[str, Any] | None = None) -> None:
+                 ipopt_options: dict[str, Any] | None = None,
+                 second_sqp_options: dict[str, Any] | None = None) -> None:
         with _quiet_stdout():  # qpOASES prints its licence banner when a QP is created
             self.sqp = ca.nlpsol(name + "_sqp", "sqpmethod", nlp, sqp_options)
+            # Optionally a second SQP (other options, e.g. another QP solver) from x0 before IPOPT.
+            self.sqp2 = (None if second_sqp_options is None
+                         else ca.nlpsol(name + "_sqp2", "sqpmethod", nlp, second_sqp_options))
         self.ipopt = ca.nlpsol(name + "_ipopt", "ipopt", nlp, ipopt_options or _IPOPT_OPTIONS)
         self.status = ""
         self.iterations = 0
         self.cpu_times: list[float] = []  # s, process time of each solve (for benchmarks)
 
-    def solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
-        """(solution, "sqp" or "ipopt", whether the solver reported success)."""
+    def solve(self, accept: Any, starts: Sequence[np.ndarray] = (),
+              **args: Any) -> tuple[dict[str, Any], str, bool]:
+        """(solution, "sqp" or "ipopt", whether the solver reported success).
+
+        The SQP runs from ``args['x0']`` (then the second SQP, if built, from there
+        too) and then from each of ``starts`` (other initial points of the same
+        program) until one answer is accepted; IPOPT runs from ``x0`` only when
+        none is.
+        """
         c0 = time.process_time()
         try:
-            return self._solve(accept, **args)
+            return self._solve(accept, starts, **args)
         finally:
             self.cpu_times.append(time.process_time() - c0)
 
-    def _solve(self, accept: Any, **args: Any) -> tuple[dict[str, Any], str, bool]:
-        sol = self.sqp(**args)
-        st = self.sqp.stats()
-        self.status = str(st.get("return_status", "?"))
-        self.iterations = int(st.get("iter_count", 0))
-        if bool(st.get("success", False)) and accept(sol):
-            return sol, "sqp", True
+    def _solve(self, accept: Any, starts: Sequence[np.ndarray],
+               **args: Any) -> tuple[dict[str, Any], str, bool]:
+        self.iterations = 0
+        statuses: list[str] = []
+        # The first SQP from x0, the second SQP from x0, then the first from the other starts.
+        runs = [(self.sqp, args["x0"])] + ([] if self.sqp2 is None else [(self.sqp2, args["x0"])])
+        runs += [(self.sqp, x) for x in starts]
+        for solver, x0 in runs:
+            sol = solver(**dict(args, x0=x0))
+            st = solver.stats()
+            statuses.append(str(st.get("return_status", "?")))
+            self.status = ", ".join(statuses)
+            self.iterations += int(st.get("iter_count", 0))
+            if bool(st.get("success", False)) and accept(sol):
+                return sol, "sqp", True
         sol = self.ipopt(**args)
         st = self.ipopt.stats()
         self.status = f"SQP: {self.status}; IPOPT: {st.get('return_status', '?')}"
@@ -185,8 +218,9 @@ def sample_bounds(theta0: np.ndarray, thetaf: np.ndarray, lower: np.ndarray,
     return lo, np.maximum(hi, lo)
 
 
-#: ``PostureResult.method`` of a solution of the nonlinear program (by either solver).
-NLP = "ipopt"
+#: ``PostureResult.method`` of a solution of the nonlinear program (by either solver;
+#: ``PostureResult.solver`` says which).
+NLP = "nlp"
 
 #: Interior samples of the trajectory at which Pb checks the table (seed 000, t_i of eq. 13-14).
 BOUNCE_SAMPLES = 20
@@ -273,10 +307,11 @@ def symbolic_frames(
 class PostureResult:
     """A solved posture: ``q`` (n,) rad, errors of the tip (m, rad), how it was found.
 
-    ``method`` is ``"ipopt"`` when the nonlinear program was solved and ``"dls"`` when
-    the damped-least-squares fallback was used (the name predates the SQP and callers
-    test it); ``solver`` says which solver answered: ``"sqp"``, ``"ipopt"`` (the SQP
-    failed) or ``"dls"``. ``success`` says
+    ``method`` is ``"nlp"`` (:data:`NLP`) when the nonlinear program was solved and
+    ``"dls"`` when the damped-least-squares fallback was used; ``solver`` says which
+    solver answered: ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``, or ``""`` when
+    none ran (:func:`skills.avoidance.collision_free_posture` ruled the tip pose out by the
+    spheres rigid with the tip). ``success`` says
     whether the constraints hold within the tolerances; ``message`` says why not.
     """
 
@@ -395,9 +430,17 @@ class PostureSolver:
             ep, er = self._pose_errors(q, pt, rd, symmetric)
             return ep <= position_tol and er <= rotation_tol
 
+        # A second SQP start with the first joint turned to the target before IPOPT: from a
+        # start facing away the SQP's steps can stall (the linearised program has no step).
+        # A third with the last joint also turned so the tip's x axis meets the target's: with
+        # one half turn only (symmetric False) the branch row can leave the SQP no step.
+        aimed = aimed_start(kin, x0, pt)
+        starts = [] if aimed is None else [aimed]
+        wrist = aimed_wrist(kin, x0 if aimed is None else aimed, rd, symmetric=symmetric)
+        starts += [] if wrist is None else [wrist]
         t0 = time.perf_counter()
-        sol, method, _ = self._pa.solve(holds, x0=x0, p=par, lbx=kin.lower, ubx=kin.upper,
-                                        lbg=lbg, ubg=ubg)
+        sol, method, _ = self._pa.solve(holds, starts, x0=x0, p=par, lbx=kin.lower,
+                                        ubx=kin.upper, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
         status = self._pa.status
         q = self._clip(np.asarray(sol["x"]).reshape(-1))
