@@ -1,6 +1,10 @@
-"""Shared helpers of the skills room's tests: the Panda embodiment, the pick-and-place scene."""
+"""Shared helpers of the skills room's tests: the Panda embodiment, the pick-and-place scene,
+a world whose beliefs are the physics world's object poses."""
 
 from __future__ import annotations
+
+import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -8,10 +12,12 @@ from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     EmbodimentSpec,
     MarkerSpec,
+    ObjectBelief,
     ObjectSpec,
     Pose,
     SceneSpec,
 )
+from forethought.architecture.interfaces.mock_world import SceneWorld
 
 
 def panda() -> EmbodimentSpec:
@@ -31,3 +37,15 @@ def random_q(emb: EmbodimentSpec, rng: np.random.Generator, arm: str = "arm") ->
     """Uniform joint angles (rad) inside the arm's limits."""
     a = emb.arm(arm)
     return rng.uniform(np.asarray(a.lower), np.asarray(a.upper))
+
+
+class TruthWorld(SceneWorld):
+    """Beliefs = the physics world's current object poses (``world``: a PhysicsWorld)."""
+
+    def __init__(self, scene: SceneSpec, world: Any) -> None:
+        super().__init__(scene, position_std=0.001)
+        self.world = world
+
+    def object(self, name: str) -> ObjectBelief:
+        b = super().object(name)
+        return dataclasses.replace(b, pose=self.world.object_pose(name))

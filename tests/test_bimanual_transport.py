@@ -11,21 +11,18 @@ size and mass, turned, starting elsewhere and carried the other way, then set do
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
+from skills_support import TruthWorld
 
 from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     MarkerSpec,
-    ObjectBelief,
     ObjectSpec,
     Pose,
     SceneSpec,
 )
 from forethought.architecture.interfaces.geometry import quat_to_matrix
-from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
@@ -35,17 +32,6 @@ physics = pytest.importorskip("forethought.simulator.physics")
 
 BOTH = {"first": "left", "second": "right"}
 
-
-class TruthWorld(SceneWorld):
-    """Beliefs = the physics world's current object poses."""
-
-    def __init__(self, scene: SceneSpec, world) -> None:
-        super().__init__(scene, position_std=0.001)
-        self.world = world
-
-    def object(self, name: str) -> ObjectBelief:
-        b = super().object(name)
-        return dataclasses.replace(b, pose=self.world.object_pose(name))
 
 
 def _run(emb, scene, world, name, arm=None, **params):

@@ -12,21 +12,18 @@ held-object spheres, and place only lowers it.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
+from skills_support import TruthWorld
 
 from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     EmbodimentSpec,
     MarkerSpec,
-    ObjectBelief,
     ObjectSpec,
     Pose,
     SceneSpec,
 )
-from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, SkillResult, run_skill
 from forethought.skills.collision import arm_spheres, closest_hit, world_obstacles
@@ -40,15 +37,6 @@ physics = pytest.importorskip("forethought.simulator.physics")
 #: m, the issue's bound on executed clearance.
 CLEARANCE = 0.01
 
-
-class TruthWorld(SceneWorld):
-    def __init__(self, scene: SceneSpec, world: physics.PhysicsWorld) -> None:
-        super().__init__(scene, position_std=0.001)
-        self.world = world
-
-    def object(self, name: str) -> ObjectBelief:
-        b = super().object(name)
-        return dataclasses.replace(b, pose=self.world.object_pose(name))
 
 
 def box(name: str, size: tuple[float, float, float], xy: tuple[float, float],

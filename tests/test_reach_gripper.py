@@ -10,21 +10,19 @@ must leave the grip alone.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 import pytest
+from skills_support import TruthWorld
 
 from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     EmbodimentSpec,
-    ObjectBelief,
     ObjectSpec,
     Pose,
     SceneSpec,
 )
-from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, SkillResult, run_skill
 from forethought.skills.kinematics import kinematics_for
@@ -32,17 +30,6 @@ from forethought.skills.library import reach as reach_module
 
 physics = pytest.importorskip("forethought.simulator.physics")
 
-
-class TruthWorld(SceneWorld):
-    """Beliefs = the physics world's current object poses."""
-
-    def __init__(self, scene: SceneSpec, world: physics.PhysicsWorld) -> None:
-        super().__init__(scene, position_std=0.001)
-        self.world = world
-
-    def object(self, name: str) -> ObjectBelief:
-        b = super().object(name)
-        return dataclasses.replace(b, pose=self.world.object_pose(name))
 
 
 class Runner:

@@ -12,10 +12,8 @@ import time
 
 import numpy as np
 import pytest
-from skills_support import panda, pick_place_scene
+from skills_support import TruthWorld, panda, pick_place_scene
 
-from forethought.architecture.interfaces import ObjectBelief, SceneSpec
-from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
@@ -24,17 +22,6 @@ physics = pytest.importorskip("forethought.simulator.physics")
 
 G = 9.81
 
-
-class TruthWorld(SceneWorld):
-    """Beliefs = the physics world's current object poses."""
-
-    def __init__(self, scene: SceneSpec, world) -> None:
-        super().__init__(scene, position_std=0.001)
-        self.world = world
-
-    def object(self, name: str) -> ObjectBelief:
-        b = super().object(name)
-        return dataclasses.replace(b, pose=self.world.object_pose(name))
 
 
 def _runner(emb, scene, world):

@@ -11,11 +11,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+from skills_support import TruthWorld
 
 from forethought.architecture.embodiment import load_embodiment
-from forethought.architecture.interfaces import ObjectBelief, ObjectSpec, Pose, SceneSpec
+from forethought.architecture.interfaces import ObjectSpec, Pose, SceneSpec
 from forethought.architecture.interfaces.geometry import GRAVITY
-from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
@@ -24,17 +24,6 @@ physics = pytest.importorskip("forethought.simulator.physics")
 
 pytestmark = pytest.mark.slow
 
-
-class TruthWorld(SceneWorld):
-    """Beliefs = the physics world's current object poses."""
-
-    def __init__(self, scene: SceneSpec, world) -> None:
-        super().__init__(scene, position_std=0.001)
-        self.world = world
-
-    def object(self, name: str) -> ObjectBelief:
-        b = super().object(name)
-        return dataclasses.replace(b, pose=self.world.object_pose(name))
 
 
 @pytest.fixture(scope="module")

@@ -11,24 +11,22 @@ profile: one peak, at the middle, the same bell.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
+from skills_support import TruthWorld
 
 from forethought.architecture.bench_grid import far_panda_config
 from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     EmbodimentSpec,
     MarkerSpec,
-    ObjectBelief,
     ObjectSpec,
     Pose,
     RobotState,
     SceneSpec,
 )
-from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, SkillResult, run_skill
 from forethought.skills.kinematics import kinematics_for
@@ -39,15 +37,6 @@ physics = pytest.importorskip("forethought.simulator.physics")
 #: m, the issue's bound on a straight segment's deviation from its line.
 STRAIGHT = 0.002
 
-
-class TruthWorld(SceneWorld):
-    def __init__(self, scene: SceneSpec, world: physics.PhysicsWorld) -> None:
-        super().__init__(scene, position_std=0.001)
-        self.world = world
-
-    def object(self, name: str) -> ObjectBelief:
-        b = super().object(name)
-        return dataclasses.replace(b, pose=self.world.object_pose(name))
 
 
 def objects(xy: tuple[float, float]) -> dict[str, ObjectSpec]:
