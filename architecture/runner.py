@@ -40,6 +40,12 @@ from forethought.architecture.trace import TraceWriter, to_json
 from forethought.statemachines import task_path
 
 ROBOT_NAME = "robot"
+#: How long an episode waits for the robot node's reply to one query (s; a step
+#: of n periods gets n control periods more). A lockstep step takes milliseconds,
+#: but on a starved shared machine one has taken over 1 s (the bus's default),
+#: which faulted a healthy episode. A node that dies is noticed sooner, by its
+#: liveliness token and the query's end; this bounds only a node that hangs.
+REPLY_TIMEOUT = 5.0
 
 
 @dataclass
@@ -192,7 +198,7 @@ def local_robot(
         node = RobotNode(bus, timed, name=ROBOT_NAME, info=robot_info(loaded, seed))
         node.start()
         stack.callback(node.stop)
-        yield bus, RemoteRobot(bus, robot=ROBOT_NAME), timed
+        yield bus, RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT), timed
 
 
 @contextmanager
@@ -208,7 +214,7 @@ def remote_robot(
     from forethought.architecture.bus import Bus, RemoteRobot
 
     with Bus(listen=listen or [], connect=connect) as bus:
-        robot = RemoteRobot(bus, robot=ROBOT_NAME, wait=10.0)
+        robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT, wait=10.0)
         expected = robot_info(loaded, seed)
         problems = [
             Diagnostic("", 0, 0, f"--connect {', '.join(connect)}: the robot node serves "

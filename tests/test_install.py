@@ -1,8 +1,9 @@
 """A plain (non-editable) install: one top-level package, its data files, and it runs.
 
 The wheel is built once from this checkout. The quick test reads its file
-list; the slow one installs it into a fresh virtual environment at the pinned
-versions (.ci/constraints.txt) and, from a folder outside the repository,
+list; the slow one installs it into a fresh virtual environment (its
+dependencies seen from this test's environment, which .ci/setup installed at
+the pinned versions of .ci/constraints.txt) and, from a folder outside the repository,
 imports ``forethought``, lists its files with ``pip show -f`` and runs the
 user-folder checks of tests/test_user_folder.py against that installation.
 """
@@ -68,9 +69,17 @@ def test_a_fresh_venv_install_works_outside_the_repository(wheel: Path, tmp_path
     venv.EnvBuilder(with_pip=True).create(env_dir)
     py = env_dir / "bin" / "python"
     env = _clean_env()
+    # The dependencies come from this test run's environment, appended after the fresh
+    # venv's own site-packages: installing casadi, pinocchio and pybullet anew took 3 of
+    # CI's 15 minutes, and .ci/setup already installs them at the pinned versions. A
+    # path line in a .pth file runs no .pth file of that folder, so the development
+    # install's editable finder stays out: `forethought` can only come from the wheel.
+    (site,) = (env_dir / "lib").glob("python3*/site-packages")
+    (site / "zz_test_dependencies.pth").write_text(
+        "".join(f"{p}\n" for p in sys.path if p.endswith("site-packages")))
     install = subprocess.run(
         [str(py), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-         "-c", str(CONSTRAINTS), str(wheel)],
+         "--no-index", "--no-build-isolation", "-c", str(CONSTRAINTS), str(wheel)],
         env=env, capture_output=True, text=True, timeout=900, check=False)
     assert install.returncode == 0, install.stderr
 
