@@ -8,6 +8,7 @@ Exit codes: 0 the task succeeded (or the input is valid), 1 the task failed,
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,9 @@ from forethought.architecture.interfaces.errors import (
 )
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_FAULT = 0, 1, 2, 3
+#: The reader of our output went away (``forethought compile ... | head``): end quietly
+#: with the status of a program that SIGPIPE ended, as other command-line tools do.
+EXIT_BROKEN_PIPE = 128 + 13
 
 ROLE_HELP = "map a task's hand role to another arm of the embodiment, e.g. primary=right"
 
@@ -392,6 +396,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _err("interrupted")
         return EXIT_FAULT
+    except BrokenPipeError:
+        # Python would report the failed flush of stdout again at exit; point it elsewhere.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except Exception as err:  # a bug of ours: say so plainly, never as "task failed"
         import traceback
 

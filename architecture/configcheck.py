@@ -82,7 +82,19 @@ def read_toml(path: Path, shown: str) -> tuple[str, dict[str, Any]]:
         if m:
             raise fail(f"invalid TOML: {text[:m.start()]}", int(m[1]), int(m[2])) from None
         raise fail(f"invalid TOML: {text}") from None
+    except ValueError as exc:  # tomllib's int(): more digits than Python converts (4300)
+        long_number = re.search(r"\d{4000,}", source)
+        if long_number is None:
+            raise fail(f"invalid TOML: {exc}") from None
+        raise fail(f"invalid TOML: a number of {len(long_number[0])} digits (at most 4300 "
+                   "can be read)", *_line_col(source, long_number.start())) from None
     return source, data
+
+
+def _line_col(source: str, offset: int) -> tuple[int, int]:
+    """1-based line and column of a character offset into ``source``."""
+    line = source.count("\n", 0, offset) + 1
+    return line, offset - (source.rfind("\n", 0, offset) + 1) + 1
 
 
 def toml_key_lines(source: str) -> dict[str, tuple[int, int]]:
@@ -336,8 +348,14 @@ class ConfigChecker:
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.error(path, f"expected a number, got {_toml_type(value)} ({_show(value)})")
             return None
-        x = float(value)
         u = f" {unit}" if unit else ""
+        try:
+            x = float(value)
+        except OverflowError:  # a TOML integer beyond a float's range (about 1.8e308)
+            # (tomllib reads at most 4300 digits, so str() of it cannot fail)
+            self.error(path, f"must be a number a float can hold (magnitude below 1.8e308), "
+                             f"got an integer of {len(str(abs(value)))} digits")
+            return None
         if not math.isfinite(x):
             self.error(path, f"must be finite, got {x}")
             return None

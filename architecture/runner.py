@@ -86,6 +86,8 @@ def load_all(
     embodiment = attempt(
         lambda: with_roles(load_embodiment(embodiment_ref), roles))
     scenario = attempt(lambda: load_scenario(scenario_ref))
+    if task is not None:
+        problems.extend(_unknown_roles(roles, task))
     if task is not None and scenario is not None:
         problems.extend(_scenario_objects(scenario, task, scenario_ref))
     if problems:
@@ -93,6 +95,19 @@ def load_all(
     keep = [item.partition("=")[0].strip() for item in roles]
     compiled = compile_task(task, embodiment, keep_roles=keep)
     return Loaded(task, compiled.embodiment, scenario, compiled)
+
+
+def _unknown_roles(roles: Sequence[str], task: Task) -> list[Diagnostic]:
+    """``--role ROLE=ARM`` must name a hand role of the task: a typo would run on another arm."""
+    out = []
+    for item in roles:
+        role, sep, _ = (part.strip() for part in item.partition("="))
+        if sep and role and role not in task.hands:
+            out.append(Diagnostic("", 0, 0, (
+                f"--role {item}: task '{task.name}' has no hand role '{role}'"
+                f"{did_you_mean(role, task.hands)}; its roles: "
+                f"{', '.join(task.hands) or 'none'}")))
+    return out
 
 
 def _scenario_objects(scenario: Scenario, task: Task, ref: str) -> list[Diagnostic]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import difflib
 import inspect
 import re
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,7 +66,12 @@ def read_task_bytes(path: str | Path, filename: str) -> bytes:
     """The bytes of a task file, refusing large files before reading them."""
     p = Path(path)
     try:
-        size = p.stat().st_size
+        info = p.stat()
+        if not stat.S_ISREG(info.st_mode):
+            # Opening a FIFO would block until someone writes to it.
+            kind = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+            raise _single(filename, 1, 1, f"cannot read the task file: it is {kind}")
+        size = info.st_size
         if size > MAX_BYTES:
             raise _single(filename, 1, 1, f"file is {size} bytes; task files are limited to "
                           f"{MAX_BYTES} bytes (1 MiB)")
