@@ -8,9 +8,13 @@ Exit codes: 0 the task succeeded (or the input is valid), 1 the task failed,
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -176,7 +180,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         args.task, args.embodiment, args.scenario, args.seed)
     ctx: Any
     if args.connect:
-        ctx = remote_robot(loaded, args.seed, args.connect, args.listen)
+        if not args.quiet:
+            print(f"forethought: waiting up to {args.connect_timeout:g} s for the robot node at "
+                  f"{', '.join(args.connect)}", flush=True)
+        ctx = remote_robot(loaded, args.seed, args.connect, args.listen,
+                           wait=args.connect_timeout)
     else:
         ctx = local_robot(loaded, args.seed, args.listen)
     _report_compiled(loaded.compiled)
@@ -188,15 +196,38 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"(roles {roles}), scenario '{loaded.scenario.name}', seed {args.seed}"
                   f"{', no prediction' if args.no_predict else ''}"
                   f"{', real time' if args.real_time else ''}")
-        result = run_episode(
-            loaded, robot, seed=args.seed, predict=not args.no_predict,
-            real_time=args.real_time, trace_path=trace, bus=bus,
-            on_state=_state_printer(args.quiet), max_state_entries=args.max_states,
-        )
+        with _terminate_as_interrupt():
+            result = run_episode(
+                loaded, robot, seed=args.seed, predict=not args.no_predict,
+                real_time=args.real_time, trace_path=trace, bus=bus,
+                on_state=_state_printer(args.quiet), max_state_entries=args.max_states,
+            )
     _summary(result, trace)
     if result.fault:
         return EXIT_FAULT
     return EXIT_OK if result.success else EXIT_FAILED
+
+
+@contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """While an episode runs, SIGTERM interrupts it as Ctrl-C does.
+
+    The executor ends an interrupted episode as a recorded fault (the running
+    skill halted, ``episode_end`` written), so ``kill`` leaves a complete trace
+    and exit 3 instead of a trace cut short and status -15.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers belong to the main thread
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -204,6 +235,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from forethought.architecture.runner import ROBOT_NAME, load_all, reality_rng, robot_info
     from forethought.simulator.reality import build_reality
 
+    if not args.listen and not args.connect:
+        raise InputError("sim: give --listen ENDPOINT (e.g. tcp/127.0.0.1:7447) or --connect "
+                         "ENDPOINT; without one, nobody can reach the robot node")
     loaded = load_all(args.task, args.embodiment, args.scenario, args.role)
     world = build_reality(loaded.embodiment, loaded.task.scene, loaded.scenario,
                           reality_rng(args.seed))
@@ -293,6 +327,16 @@ def _positive(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="forethought",
@@ -336,6 +380,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
     r.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="drive a robot node started with 'forethought sim' at this endpoint")
+    r.add_argument("--connect-timeout", type=_positive_float, default=5.0, metavar="S",
+                   help="with --connect: how long to wait for the robot node before giving "
+                        "up (a fault, exit 3; default 5 s)")
     r.add_argument("--real-time", action="store_true",
                    help="pace the episode to the wall clock (for a real robot, or to watch)")
     r.add_argument("--quiet", action="store_true", help="print only the summary")

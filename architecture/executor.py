@@ -418,6 +418,13 @@ class Episode:
             # Halt a running skill (its last command), unless the robot is gone.
             with contextlib.suppress(Exception):
                 root.stop(Status.INVALID)
+        except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (the CLI raises it for that)
+            # A fault like any other: the running skill halted, the trace ended properly.
+            signal_name = str(err) or "SIGINT"
+            error = RuntimeFault(f"interrupted by {signal_name}: the episode was stopped",
+                                 path=self._path, skill=self._implementation, cause=err)
+            with contextlib.suppress(Exception):
+                root.stop(Status.INVALID)
         outcome = self.compiled.outcome()
         sim_time = self._last_time - self._t_start
         fault = error.describe() if error is not None else None

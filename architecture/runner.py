@@ -218,7 +218,8 @@ def local_robot(
 
 @contextmanager
 def remote_robot(
-    loaded: Loaded, seed: int, connect: list[str], listen: list[str] | None = None
+    loaded: Loaded, seed: int, connect: list[str], listen: list[str] | None = None,
+    wait: float = 5.0,
 ) -> Iterator[tuple[Any, Any]]:
     """Connect to a robot node in another process; yield (bus, remote robot).
 
@@ -229,7 +230,7 @@ def remote_robot(
     from forethought.architecture.bus import Bus, RemoteRobot
 
     with Bus(listen=listen or [], connect=connect) as bus:
-        robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT, wait=10.0)
+        robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT, wait=wait)
         expected = robot_info(loaded, seed)
         problems = [
             Diagnostic("", 0, 0, f"--connect {', '.join(connect)}: the robot node serves "
