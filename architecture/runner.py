@@ -198,7 +198,13 @@ def robot_info(loaded: Loaded, seed: int) -> dict[str, Any]:
 def local_robot(
     loaded: Loaded, seed: int, listen: list[str] | None = None
 ) -> Iterator[tuple[Any, RobotInterface, TimedRobot]]:
-    """Start the simulated robot node in this process and yield (bus, remote robot, timer)."""
+    """Start the simulated robot node in this process and yield (bus, remote robot, timer).
+
+    The node and its driver share a bus that listens nowhere, so nothing outside
+    this process can reach the robot. With ``listen``, a second bus listening
+    there is the watch feed: the yielded bus, for the episode's events, and the
+    node's telemetry go out on it; the robot's keys are not served on it.
+    """
     from forethought.architecture.bus import Bus, RemoteRobot
     from forethought.architecture.bus.server import RobotNode
     from forethought.simulator.reality import build_reality
@@ -208,12 +214,16 @@ def local_robot(
                               reality_rng(seed))
         stack.callback(world.close)
         timed = TimedRobot(world)
-        bus = Bus(listen=listen or [])
+        bus = Bus()
         stack.callback(bus.close)
-        node = RobotNode(bus, timed, name=ROBOT_NAME, info=robot_info(loaded, seed))
+        feed = bus
+        if listen:
+            feed = Bus(listen=listen)
+            stack.callback(feed.close)
+        node = RobotNode(bus, timed, name=ROBOT_NAME, info=robot_info(loaded, seed), feed=feed)
         node.start()
         stack.callback(node.stop)
-        yield bus, RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT), timed
+        yield feed, RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT), timed
 
 
 @contextmanager

@@ -178,8 +178,12 @@ def _free_loopback_port() -> int:
 
 
 def test_an_outside_client_watches_a_run_live(tmp_path):
-    """``run --listen`` lets a plain zenoh client (here: our Bus) watch events and telemetry."""
+    """``run --listen`` lets a plain zenoh client (here: our Bus) watch events and telemetry.
+
+    It is a watch feed only: the robot's keys are not served there (issue 9).
+    """
     from forethought.architecture.bus import Bus
+    from forethought.architecture.interfaces.errors import BusError
 
     endpoint = f"tcp/127.0.0.1:{_free_loopback_port()}"
     result: dict[str, int] = {}
@@ -194,14 +198,23 @@ def test_an_outside_client_watches_a_run_live(tmp_path):
         worker = threading.Thread(target=run, daemon=True)
         worker.start()
         seen: list[dict] = []
+        probed = False
         while worker.is_alive() or len(seen) == 0:
             got = events.get(timeout=0.5)
             if got is None and not worker.is_alive():
                 break
             if got is not None:
                 seen.append(got[1])
+            if got is not None and not probed:
+                # The robot is not served on the watch feed: an outside client can't drive it.
+                probed = True
+                assert not watcher.alive_tokens("forethought/robot/*/alive")
+                for leaf in ("step", "shutdown", "info"):
+                    with pytest.raises(BusError, match="no reply"):
+                        watcher.query(f"forethought/robot/robot/{leaf}", {"n": 1}, timeout=0.3)
         worker.join(timeout=30)
         states = telemetry.get(timeout=0.5)
+    assert probed
     assert result.get("code") == 0
     names = {e["event"] for e in seen}
     assert {"prediction", "outcome", "state_exit"} <= names, names

@@ -66,6 +66,9 @@ class RobotNode:
         ``embodiment`` (``robot.embodiment.name`` if present), ``arms`` (from
         the robot's state), ``node`` and ``version``. ``control_dt`` is always
         the robot's.
+    feed : Bus, optional
+        The bus the telemetry goes out on (default ``bus``): a watch feed
+        others may reach while the robot itself is served only on ``bus``.
     """
 
     def __init__(
@@ -74,10 +77,12 @@ class RobotNode:
         robot: RobotInterface,
         name: str = "robot",
         info: Mapping[str, Any] | None = None,
+        feed: Bus | None = None,
     ) -> None:
         self.keys = robot_keys(name)
         self.name = name
         self.bus = bus
+        self.feed = bus if feed is None else feed
         self.robot = robot
         self.steps = 0
         self.shutdown_requested = threading.Event()
@@ -117,7 +122,7 @@ class RobotNode:
                     f"a robot node named {self.name!r} is already serving "
                     f"({k.alive}); give each node its own name"
                 )
-            self._telemetry = self.bus.publisher(k.telemetry, priority="low")
+            self._telemetry = self.feed.publisher(k.telemetry, priority="low")
             self._services = [
                 self.bus.serve(k.step, self._on_step, echo=self._telemetry),
                 self.bus.serve(k.state, self._on_state),
