@@ -22,6 +22,16 @@ A scenario (DESIGN.md, "Predict, act, perceive") is a TOML file::
     force = [0.0, 5.0, 0.0]  # N, world frame
     duration = 0.1           # s
 
+    [[obstacle]]             # any number: objects in reality that the task (the belief)
+    name = "bottle"          # does not hold; a name not used by the task's objects
+    shape = "cylinder"       # box, cylinder or sphere
+    size = [0.04, 0.20]      # as a task's object: box [x, y, z], cylinder [radius,
+                             # height], sphere [radius], m
+    position = [0.42, 0.0]   # m, world frame (origin: centre of the table top): [x, y]
+                             # stands it on the table, [x, y, z] puts its centre there
+    rpy = [0.0, 0.0, 0.0]    # rad, fixed axes x then y then z (optional)
+    seen_within = 0.5        # m: vision sees it once any robot link is this close
+
 Semantics (``simulator.reality.perturbed_objects``): perturbations apply in
 file order and compose, so an object named in one entry also takes a ``"*"``
 entry (scales multiply, offsets add). Object names are not checked against a
@@ -36,22 +46,39 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import forethought.simulator.scenarios
 from forethought.architecture.configcheck import ConfigChecker, read_toml, resolve_config
 from forethought.architecture.embodiment import check_format
-from forethought.architecture.interfaces import ObjectPerturbation, Push, Scenario, SensorNoise
+from forethought.architecture.interfaces import (
+    ObjectPerturbation,
+    ObjectSpec,
+    Pose,
+    Push,
+    Scenario,
+    SensorNoise,
+    Shape,
+    UnforeseenObject,
+)
+from forethought.architecture.interfaces.geometry import quat_from_rpy
+from forethought.simulator.reality import vertical_half_extent
 
 # The shipped files are package data of simulator.scenarios (pyproject.toml).
 SCENARIOS_DIR = Path(str(forethought.simulator.scenarios.__file__)).resolve().parent
 ALL_OBJECTS = "*"
 
-_TOP_KEYS = ("format", "name", "description", "noise", "perturb", "push")
+_TOP_KEYS = ("format", "name", "description", "noise", "perturb", "push", "obstacle")
 _NOISE_KEYS = ("vision_position", "force", "joint_position")
 _PERTURB_KEYS = ("object", "mass_scale", "friction_scale", "size_scale", "position_offset",
                  "missing")
 _PUSH_KEYS = ("object", "time", "force", "duration")
+_OBSTACLE_KEYS = ("name", "shape", "size", "position", "rpy", "seen_within")
+#: Shape -> how many numbers its size has, and what they are.
+_SIZES = {"box": (3, "x, y, z extents in m"), "cylinder": (2, "radius, height in m"),
+          "sphere": (1, "radius in m")}
+#: m: default of [[obstacle]].seen_within (seed 004's deflection starts at d_max = 0.4 m).
+SEEN_WITHIN = 0.5
 
 
 def shipped_scenarios() -> dict[str, Path]:
@@ -82,10 +109,11 @@ def _read_scenario(c: ConfigChecker, data: Mapping[str, Any]) -> Scenario | None
     noise = _read_noise(c, data)
     perturbations = _read_perturbations(c, data)
     pushes = _read_pushes(c, data)
+    obstacles = _read_obstacles(c, data)
     if c.diagnostics or name is None or description is None or noise is None:
         return None
     return Scenario(name=name, description=description, perturbations=tuple(perturbations),
-                    pushes=tuple(pushes), noise=noise)
+                    pushes=tuple(pushes), obstacles=tuple(obstacles), noise=noise)
 
 
 def _read_noise(c: ConfigChecker, data: Mapping[str, Any]) -> SensorNoise | None:
@@ -145,4 +173,44 @@ def _read_pushes(c: ConfigChecker, data: Mapping[str, Any]) -> list[Push]:
             continue
         out.append(Push(object=obj, time=time, force=(force[0], force[1], force[2]),
                         duration=duration))
+    return out
+
+
+def _read_obstacles(c: ConfigChecker, data: Mapping[str, Any]) -> list[UnforeseenObject]:
+    out: list[UnforeseenObject] = []
+    seen: dict[str, str] = {}
+    for p, t in c.tables(data, "obstacle", ""):
+        c.unknown_keys(t, p, _OBSTACLE_KEYS)
+        name = c.string(t, "name", p)
+        if name == ALL_OBJECTS:
+            c.error(f"{p}.name", "an obstacle needs a name of its own, not '*'")
+            name = None
+        c.unique_name(name, p, seen, "obstacle")
+        shape = c.string(t, "shape", p)
+        if shape is not None and shape not in _SIZES:
+            c.error(f"{p}.shape", f"expected one of {', '.join(_SIZES)}, got '{shape}'")
+            shape = None
+        count, what = _SIZES[shape] if shape is not None else (None, "")
+        size = c.numbers(t, "size", p, length=count, what=what, unit="m", gt=0)
+        position = c.numbers(t, "position", p, what="x, y on the table or x, y, z, in m",
+                             unit="m")
+        if position is not None and len(position) not in (2, 3):
+            c.error(f"{p}.position", f"expected 2 values (x, y: standing on the table) or 3 "
+                                     f"(x, y, z of its centre), in m, got {len(position)}")
+            position = None
+        rpy = c.numbers(t, "rpy", p, (0.0, 0.0, 0.0), length=3,
+                        what="roll, pitch, yaw in rad", unit="rad")
+        within = c.number(t, "seen_within", p, SEEN_WITHIN, unit="m", ge=0)
+        if None in (name, shape, size, position, rpy, within):
+            continue
+        assert name is not None and shape is not None and size is not None
+        assert position is not None and rpy is not None and within is not None
+        quat = quat_from_rpy(rpy)
+        kind = cast(Shape, shape)  # checked against _SIZES above
+        if len(position) == 2:  # standing on the table (its top is z = 0)
+            spec = ObjectSpec(name, kind, size, 0.0, 0.0, Pose((0.0, 0.0, 0.0), quat))
+            position = (position[0], position[1], vertical_half_extent(spec))
+        out.append(UnforeseenObject(name=name, shape=kind, size=size,
+                                    position=(position[0], position[1], position[2]),
+                                    orientation=quat, seen_within=within))
     return out

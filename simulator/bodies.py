@@ -24,9 +24,14 @@ class ObjectBody:
         kg; restored when a removed object comes back.
     park : tuple of float
         (3,) m, where the object waits while removed: far below the table.
+    seen_within : float or None
+        m: an object the task does not declare (an unforeseen obstacle, fixed in
+        place) that vision sees only while a robot link is this close; its
+        observations carry its shape and size. None for the declared objects.
     """
 
     name: str
     body: int
     mass: float
     park: tuple[float, float, float]
+    seen_within: float | None = None

@@ -44,6 +44,7 @@ from forethought.architecture.interfaces import (
     EmbodimentSpec,
     GripperState,
     ObjectObservation,
+    ObjectSpec,
     Pose,
     Push,
     RobotCommand,
@@ -167,6 +168,7 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         self._objects: dict[str, ObjectBody] = {}
         self._by_body: dict[int, str] = {}
         self._removed: set[str] = set()
+        self._unforeseen: dict[str, ObjectSpec] = {}  # added with seen_within
         self._pushes: list[tuple[int, Push]] = []
         self._steps = 0
         self._saved: dict[int, SavedState] = {}
@@ -199,21 +201,72 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         )
         self._wrist_arms = tuple(a for a, h in self._arms.items() if h.distal.links)
         reserved = {"table", *self._link_labels.values()}
-        for k, spec in enumerate(scene.objects):
-            if spec.name in self._objects or spec.name in reserved:
-                raise InputError(
-                    f"scene: object name '{spec.name}' is used twice or reserved "
-                    f"({', '.join(sorted(reserved))})"
-                )
-            body = build_object(self.client, spec)
-            park = (0.0, 0.0, -PARK_DEPTH - k)
-            self._objects[spec.name] = ObjectBody(spec.name, body, spec.mass, park)
-            self._by_body[body] = spec.name
+        self._reserved = reserved
+        for spec in scene.objects:
+            self._add_body(spec, fixed=False, seen_within=None)
         self.markers = {m.name: build_marker(self.client, m) for m in scene.markers}
         for name, arm in self._arms.items():
             self.set_arm_joints(name, arm.spec.home)
         for name, g in self._grippers.items():
             self.set_gripper_width(name, g.spec.max_width)
+
+    def _add_body(self, spec: ObjectSpec, fixed: bool, seen_within: float | None) -> int:
+        if spec.name in self._objects or spec.name in self._reserved:
+            raise InputError(
+                f"scene: object name '{spec.name}' is used twice or reserved "
+                f"({', '.join(sorted(self._reserved))})"
+            )
+        body = build_object(self.client, spec, fixed=fixed)
+        park = (0.0, 0.0, -PARK_DEPTH - len(self._objects))
+        self._objects[spec.name] = ObjectBody(spec.name, body, 0.0 if fixed else spec.mass,
+                                              park, seen_within)
+        self._by_body[body] = spec.name
+        return body
+
+    def add_object(self, spec: ObjectSpec, *, fixed: bool = True,
+                   seen_within: float | None = None) -> None:
+        """Add an object to the world now: ``fixed`` in place (static) or dynamic.
+
+        ``seen_within`` (m) makes it an object the task does not declare:
+        :meth:`observe_objects` reports it, with its shape and size, only while
+        a robot link is at most that far from it (reality's unforeseen
+        obstacles); None: an object like the declared ones (the belief adding
+        one it was shown). PyBullet cannot restore a snapshot taken with
+        another set of bodies, so no snapshot may be held (RuntimeError).
+        """
+        if self._saved:
+            raise RuntimeError(
+                f"add_object('{spec.name}'): {len(self._saved)} snapshot(s) are held "
+                f"({sorted(self._saved)}); adopt or discard them first, a snapshot of "
+                "another set of bodies cannot be restored")
+        if seen_within is not None and not (np.isfinite(seen_within) and seen_within >= 0.0):
+            raise ValueError(f"add_object('{spec.name}'): seen_within: expected a finite "
+                             f"distance >= 0 m, got {seen_within}")
+        self._add_body(spec, fixed, seen_within)
+        if seen_within is not None:
+            self._unforeseen[spec.name] = spec
+        self._raw = None
+        self._forget_velocities()
+
+    def overlaps(self, name: str, tolerance: float = 1e-3) -> list[str]:
+        """What the object ``name`` penetrates by more than ``tolerance`` m: other objects'
+        names and "robot" (for checking a scenario's obstacles where they are built)."""
+        body = self._object(name).body
+        out = []
+        others = [(n, o.body) for n, o in self._objects.items()
+                  if n != name and n not in self._removed]
+        others += [("robot", b) for b in sorted(self._robot_bodies)]
+        others.append(("table", self.table))
+        for other, b in others:
+            pts = self.client.getClosestPoints(bodyA=body, bodyB=b, distance=0.0)
+            if any(p[8] < -tolerance for p in pts) and other not in out:
+                out.append(other)
+        return out
+
+    def _near_robot(self, body: int, within: float) -> bool:
+        """Whether a robot link is at most ``within`` m from ``body`` (PyBullet closest points)."""
+        return any(self.client.getClosestPoints(bodyA=body, bodyB=b, distance=within)
+                   for b in self._robot_bodies)
 
     # ------------------------------------------------------------------ RobotInterface
 
@@ -298,13 +351,23 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         std = self.noise.vision_position if self.noise is not None else 0.0
         out = {}
         for name, obj in self._objects.items():
+            if obj.seen_within is not None:
+                # An object the task does not declare: vision knows of it only while it
+                # sees it, and then reports what it makes of it (shape and size).
+                if name in self._removed or not self._near_robot(obj.body, obj.seen_within):
+                    continue
+                spec = self._unforeseen[name]
+                shape, size = spec.shape, spec.size
+            else:
+                shape, size = None, None
             pose = None if name in self._removed else self._pose_of(obj.body)
             if pose is None or pose.position[2] < VISIBLE_MIN_Z:
                 out[name] = ObjectObservation(name, False, None, max(std, VISION_STD_FLOOR))
                 continue
             p = gaussian(np.array(pose.position), std, self.rng)
             seen = Pose((float(p[0]), float(p[1]), float(p[2])), pose.orientation)
-            out[name] = ObjectObservation(name, True, seen, max(std, VISION_STD_FLOOR))
+            out[name] = ObjectObservation(name, True, seen, max(std, VISION_STD_FLOOR),
+                                          shape, size)
         return out
 
     # ------------------------------------------------------------------ truth access: robot

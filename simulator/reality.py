@@ -3,7 +3,9 @@
 DESIGN.md "Predict, act, perceive": reality differs from the belief on
 purpose. A :class:`~architecture.interfaces.Scenario` scales an object's mass,
 friction or size, offsets its position, removes it, pushes it, and sets the
-sensor noise. The belief never sees these; only the robot's sensors do.
+sensor noise, and adds objects the task does not declare (unforeseen
+obstacles, fixed in place, seen by vision only within their ``seen_within``
+of the robot). The belief never sees these; only the robot's sensors do.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from forethought.architecture.interfaces import (
     Pose,
     Scenario,
     SceneSpec,
+    UnforeseenObject,
 )
 from forethought.architecture.interfaces.errors import InputError, did_you_mean
 from forethought.architecture.interfaces.geometry import object_half_extents, quat_to_matrix
@@ -106,6 +109,33 @@ def apply_scenario(scene: SceneSpec, scenario: Scenario) -> SceneSpec:
     )
 
 
+#: Lateral friction of an unforeseen obstacle (it is fixed; this is what sliding along it feels).
+OBSTACLE_FRICTION = 0.5
+
+
+def add_unforeseen(world: PhysicsWorld, obstacle: UnforeseenObject, scenario: str) -> None:
+    """Build a scenario's obstacle in ``world``: fixed, seen within its ``seen_within``.
+
+    Raises :class:`InputError` naming the scenario and the obstacle when its
+    name is taken by an object of the task, or when it would stand inside an
+    object, the robot or the table (by more than 1 mm).
+    """
+    where = f"scenario '{scenario}', obstacle '{obstacle.name}'"
+    if obstacle.name in {o.name for o in world.scene.objects}:
+        raise InputError(f"{where}: the task has an object of that name; rename the obstacle")
+    spec = ObjectSpec(obstacle.name, obstacle.shape, tuple(obstacle.size), 1.0, OBSTACLE_FRICTION,
+                      Pose(obstacle.position, obstacle.orientation), obstacle.color)
+    try:
+        world.add_object(spec, fixed=True, seen_within=obstacle.seen_within)
+    except InputError as err:
+        raise InputError(f"{where}: {err}") from None
+    inside = world.overlaps(obstacle.name)
+    if inside:
+        raise InputError(f"{where}: at {list(obstacle.position)} m it would stand inside "
+                         f"{', '.join(inside)}; move it (positions are world frame, m, the "
+                         "table top at z = 0)")
+
+
 def build_reality(
     embodiment: EmbodimentSpec,
     scene: SceneSpec,
@@ -131,6 +161,8 @@ def build_reality(
     try:
         for name in sorted(missing):
             world.remove_object(name)
+        for obstacle in scenario.obstacles:
+            add_unforeseen(world, obstacle, scenario.name)
         for push in scenario.pushes:
             world.apply_push(push)
     except Exception:

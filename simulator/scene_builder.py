@@ -133,18 +133,19 @@ def _object_shapes(client: Any, spec: ObjectSpec) -> tuple[int, int]:
     return int(col), int(vis)
 
 
-def build_object(client: Any, spec: ObjectSpec) -> int:
-    """A dynamic rigid body from ``spec``; returns its body id."""
+def build_object(client: Any, spec: ObjectSpec, fixed: bool = False) -> int:
+    """A dynamic rigid body from ``spec`` (``fixed``: a static one, ``spec.mass`` unused);
+    returns its body id."""
     if any(s <= 0.0 for s in spec.size):
         raise InputError(f"object '{spec.name}': sizes must be positive, got {spec.size}")
-    if spec.mass <= 0.0:
+    if not fixed and spec.mass <= 0.0:
         raise InputError(f"object '{spec.name}': mass must be positive, got {spec.mass} kg")
     if spec.friction < 0.0:
         raise InputError(f"object '{spec.name}': friction must be >= 0, got {spec.friction}")
     col, vis = _object_shapes(client, spec)
     body = int(
         client.createMultiBody(
-            spec.mass,
+            0.0 if fixed else spec.mass,  # PyBullet: mass 0 is a static body
             col,
             vis,
             basePosition=spec.pose.position,

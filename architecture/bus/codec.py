@@ -13,7 +13,12 @@ Arrays are JSON lists of numbers, in the joint order of the embodiment's
     RobotCommand      {"arms": {arm: {"q": [..], "dq": [..] | null}},
                        "grippers": {arm: {"width": m, "speed": m/s, "force": N}}}
     ObjectObservation {"name": str, "visible": bool, "pose": Pose | null,
-                       "position_std": m}
+                       "position_std": m,
+                       "shape": "box" | "cylinder" | "sphere", "size": [m, ..]}
+                      (shape and size only for an object the task does not
+                      declare, an unforeseen obstacle: both or neither; size
+                      as a task object's: box [x, y, z], cylinder [radius,
+                      height], sphere [radius])
     step request      {"command": RobotCommand | null, "n": int, 1 <= n <= 10000}
     error reply       {"kind": "rejected" | "fault" | "bus" | "input" | "error",
                        "type": exception class name, "message": str}
@@ -315,24 +320,41 @@ def step_request_from_dict(d: Any, where: str) -> tuple[RobotCommand | None, int
 # --------------------------------------------------------------------------- observations
 
 
+#: Shape of an unforeseen object -> the number of its size values.
+_SHAPE_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
+
+
 def observation_to_dict(obs: ObjectObservation) -> dict[str, Any]:
-    return {
+    out: dict[str, Any] = {
         "name": obs.name,
         "visible": bool(obs.visible),
         "pose": None if obs.pose is None else pose_to_dict(obs.pose),
         "position_std": float_to_json(float(obs.position_std)),
     }
+    if obs.shape is not None:  # only then: declared objects' payloads stay as they were
+        out["shape"] = obs.shape
+        out["size"] = _enc_vec(obs.size or ())
+    return out
 
 
 def observation_from_dict(d: Any, where: str, path: str = "observation") -> ObjectObservation:
-    d = _obj(d, where, path, ("name", "visible", "pose", "position_std"))
+    d = _obj(d, where, path, ("name", "visible", "pose", "position_std"), ("shape", "size"))
     if not isinstance(d["name"], str):
         raise _fail(where, f"{path}.name", "a string", d["name"])
     if not isinstance(d["visible"], bool):
         raise _fail(where, f"{path}.visible", "true or false", d["visible"])
     pose = None if d["pose"] is None else pose_from_dict(d["pose"], where, f"{path}.pose")
+    shape, size = d.get("shape"), d.get("size")
+    if (shape is None) != (size is None):
+        raise BusError(f"{where}: {path}: 'shape' and 'size' come together, got only "
+                       f"{'shape' if size is None else 'size'}")
+    if shape is not None:
+        if shape not in _SHAPE_SIZES:
+            raise _fail(where, f"{path}.shape", "one of " + ", ".join(_SHAPE_SIZES), shape)
+        size = tuple(float(v) for v in _vec(size, where, f"{path}.size", _SHAPE_SIZES[shape]))
     return ObjectObservation(name=d["name"], visible=d["visible"], pose=pose,
-                             position_std=_num(d["position_std"], where, f"{path}.position_std"))
+                             position_std=_num(d["position_std"], where, f"{path}.position_std"),
+                             shape=shape, size=size)
 
 
 def observations_to_dict(obs: Mapping[str, ObjectObservation]) -> dict[str, Any]:

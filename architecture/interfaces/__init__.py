@@ -52,6 +52,7 @@ from forethought.architecture.interfaces.scenario import (
     Push,
     Scenario,
     SensorNoise,
+    UnforeseenObject,
 )
 from forethought.architecture.interfaces.scene import MarkerSpec, ObjectSpec, SceneSpec, Shape
 from forethought.architecture.interfaces.skill import (
@@ -111,6 +112,7 @@ __all__ = [
     "SkillResult",
     "SkillSpec",
     "Surprise",
+    "UnforeseenObject",
     "Vec3",
     "WorkcellSpec",
     "WorldInterface",

@@ -8,6 +8,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from forethought.architecture.interfaces.pose import Pose
+from forethought.architecture.interfaces.scene import Shape
 
 
 @dataclass
@@ -66,12 +67,20 @@ class RobotCommand:
 
 @dataclass(frozen=True)
 class ObjectObservation:
-    """What the (noisy) vision sensor reports of one object."""
+    """What the (noisy) vision sensor reports of one object.
+
+    ``shape`` and ``size`` (as :class:`~architecture.interfaces.ObjectSpec`'s)
+    are given only for an object the task does not declare (an unforeseen
+    obstacle): the robot knows declared objects' shapes, and what vision makes
+    of an unknown one is all it has of it. ``None`` for declared objects.
+    """
 
     name: str
     visible: bool
     pose: Pose | None
     position_std: float  # m
+    shape: Shape | None = None
+    size: tuple[float, ...] | None = None
 
 
 @runtime_checkable

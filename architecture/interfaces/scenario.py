@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from forethought.architecture.interfaces.pose import Vec3
+from forethought.architecture.interfaces.pose import Quat, Vec3
+from forethought.architecture.interfaces.scene import Shape
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,25 @@ class Push:
 
 
 @dataclass(frozen=True)
+class UnforeseenObject:
+    """An object that is in the real world but not in the task's scene (the belief).
+
+    Fixed in place (the robot cannot push it away). ``size`` as
+    :class:`~architecture.interfaces.ObjectSpec`'s for ``shape``; ``position``
+    is its centre, m, world frame; ``seen_within`` (m) is how close the robot
+    (any of its links) must come for vision to see it.
+    """
+
+    name: str
+    shape: Shape
+    size: tuple[float, ...]
+    position: Vec3
+    orientation: Quat = (0.0, 0.0, 0.0, 1.0)
+    seen_within: float = 0.5
+    color: tuple[float, float, float, float] = (0.2, 0.3, 0.8, 1.0)
+
+
+@dataclass(frozen=True)
 class SensorNoise:
     """Standard deviations of the simulated sensors (reality and belief share them)."""
 
@@ -46,4 +66,5 @@ class Scenario:
     description: str = ""
     perturbations: tuple[ObjectPerturbation, ...] = ()
     pushes: tuple[Push, ...] = ()
+    obstacles: tuple[UnforeseenObject, ...] = ()
     noise: SensorNoise = field(default_factory=SensorNoise)
