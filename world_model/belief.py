@@ -33,11 +33,13 @@ from forethought.architecture.interfaces import (
     EmbodimentSpec,
     MarkerSpec,
     ObjectBelief,
+    ObjectSpec,
     Pose,
     RobotInterface,
     RobotState,
     SceneSpec,
     SensorNoise,
+    Shape,
     SkillResult,
 )
 from forethought.architecture.interfaces.errors import did_you_mean
@@ -238,6 +240,32 @@ class BeliefWorld:
     def set_mass(self, name: str, mass: float) -> None:
         """Believed mass of ``name``, kg (> 0)."""
         self.physics.set_object_dynamics(name, mass=mass)
+
+    def knows(self, name: str) -> bool:
+        """Whether ``name`` is an object of the belief (declared or added), present or not."""
+        return name in self._specs
+
+    def add_obstacle(self, name: str, shape: Shape, size: Sequence[float], pose: Pose,
+                     position_std: float) -> ObjectSpec:
+        """Hold an object seen that the belief did not: fixed in place, as vision saw it.
+
+        Vision gives its shape, size and pose, not its mass: the belief holds
+        it as an obstacle that does not move (a static body), which every
+        planner and prediction from now on keeps clear of. ``position_std``
+        (m) is the vision noise it was seen with. Raises ValueError for a name
+        the belief already holds, RuntimeError while a prediction is open
+        (its snapshot could not be restored with another set of bodies).
+        """
+        if name in self._specs:
+            raise ValueError(f"add_obstacle: the belief already holds an object '{name}'")
+        spec = ObjectSpec(name, shape, tuple(float(v) for v in size), 0.0, 0.5, pose,
+                          (0.2, 0.3, 0.8, 0.6))
+        self.physics.add_object(spec, fixed=True)
+        self.scene = replace(self.scene, objects=(*self.scene.objects, spec))
+        self._specs[name] = spec
+        self._present.add(name)
+        self.set_position_std(name, position_std)
+        return spec
 
     def remove(self, name: str) -> None:
         """The object is not there: take it out of the belief's physics."""

@@ -22,7 +22,9 @@ Surprise levels (seed 003, fig. 3.1; DESIGN.md "Predict, act, perceive"):
    gripper width, skill signals such as ``skill:load``): estimate and adapt;
 2. an action outcome other than predicted (channel ``outcome``): verify, explore;
 3. the world does not fit the model: an object predicted visible and not seen
-   (or seen and believed absent), an object seen farther than ``far`` from its
+   (or seen and believed absent, or seen and not in the belief at all: an
+   ``object_visible:<name>`` channel the prediction lacks, an unforeseen
+   obstacle), an object seen farther than ``far`` from its
    prediction (no plausible correction explains it), or a tactile finger
    that feels contact where none was predicted ("unknown contact").
 
@@ -280,10 +282,14 @@ def compare(
         tol = tol.with_position_std(beliefs.position_stds())
     declared = {s.name: s for s in signals}
     out: list[Surprise] = []
-    for ch in sorted(set(predicted) & set(observed)):
+    # An object seen that the belief does not hold at all: predicted as not there.
+    unknown = {ch: False for ch in set(observed) - set(predicted)
+               if split_channel(ch)[0] == "object_visible" and observed[ch]}
+    expected = {**predicted, **unknown}
+    for ch in sorted(set(expected) & set(observed)):
         if ch in tol.ignored or split_channel(ch)[0] in tol.ignored:
             continue
-        s = _compare_channel(state, ch, predicted[ch], observed[ch], tol, declared)
+        s = _compare_channel(state, ch, expected[ch], observed[ch], tol, declared)
         if s is not None:
             out.append(s)
     return out
@@ -301,7 +307,7 @@ def _compare_channel(state: str, ch: str, exp: Any, obs: Any, tol: Tolerances,
         if bool(exp) == bool(obs):
             return None
         what = "missing: predicted visible, not observed" if exp else \
-            "unexpected: observed, believed absent"
+            "unexpected: observed, believed absent or not known at all"
         return Surprise(state, 3, ch, bool(exp), bool(obs), 1.0, 0.0, f"object '{name}' {what}")
     k = tol.kind_of(ch, declared)
     if k is None:

@@ -16,6 +16,11 @@ channel                         unit        source
 ``duration``                    s           ``SkillResult.duration`` (simulated)
 ``object_visible:<name>``       bool        ``observe_objects()[name].visible``
 ``object_position:<name>``      m, (3,)     vision position; absent when not visible
+``object_shape:<name>``         --          ``observe_objects()[name].shape``, only for an
+                                            object the task does not declare (an
+                                            unforeseen obstacle vision sees)
+``object_size:<name>``          m, (k,)     its ``size`` (as ``ObjectSpec.size``), likewise
+``object_orientation:<name>``   (4,)        its quaternion ``(x, y, z, w)``, likewise
 ``gripper_width:<arm>``         m           ``GripperState.width``
 ``tactile:<arm>``               N, (k,)     ``GripperState.tactile``, one per tactile finger
 ``wrist_force:<arm>``           N, (3,)     ``ArmState.wrist_wrench[:3]``, world frame
@@ -98,6 +103,10 @@ def collect_signals(
         out[channel("object_visible", name)] = bool(obs.visible)
         if obs.visible and obs.pose is not None:
             out[channel("object_position", name)] = _plain(obs.pose.position)
+            if obs.shape is not None:  # what vision makes of an object the task lacks
+                out[channel("object_shape", name)] = str(obs.shape)
+                out[channel("object_size", name)] = _plain(obs.size or ())
+                out[channel("object_orientation", name)] = _plain(obs.pose.orientation)
     for arm in arms:
         if arm not in state.arms:
             raise KeyError(

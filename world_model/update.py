@@ -38,12 +38,18 @@ world"; fig. 3.1: level-1 surprises are handled by estimation and adaptation):
   differences against the prediction, so any bias the belief reproduces
   cancels;
 * **missing**, an object that vision reports not visible while the belief
-  has it: it is removed from the belief's physics.
+  has it: it is removed from the belief's physics;
+* **unknown**, an object vision sees that the belief does not hold (an
+  ``object_visible:<name>`` channel with ``object_shape``, ``object_size``,
+  ``object_orientation`` and ``object_position`` of it, the level-3 surprise
+  of ``world_model.compare``): it is added as a fixed obstacle where vision
+  saw it, with the vision noise as its ``position_std``
+  (:meth:`BeliefWorld.add_obstacle`).
 
 Each change is reported as a belief-update event
 ``{"object", "field", "old", "new", "reason", "how"}`` (``field`` is
 ``position``, ``mass`` or ``visible``; ``reason`` the channel that caused it;
-``how`` one of ``fused``, ``snapped``, ``estimated``, ``removed``).
+``how`` one of ``fused``, ``snapped``, ``estimated``, ``removed``, ``added``).
 """
 
 from __future__ import annotations
@@ -55,9 +61,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from forethought.architecture.interfaces import SignalSpec, Surprise
+from forethought.architecture.interfaces import Pose, SignalSpec, Surprise
 from forethought.architecture.interfaces.geometry import GRAVITY
-from forethought.world_model.signals import OUTCOME, SKILL_PREFIX, channel
+from forethought.world_model.signals import OUTCOME, SKILL_PREFIX, channel, split_channel
 
 if TYPE_CHECKING:
     from forethought.world_model.belief import BeliefWorld
@@ -258,6 +264,7 @@ def update_belief(
         belief.set_position_std(name, new_std)
         events.append(_event(name, "position", _vec(old), _vec(new), pos_ch, how))
 
+    events += _add_unknown(belief, observed, vision_std)
     if observed.get(OUTCOME, "success") == "success":
         loads = [SKILL_PREFIX + s.name for s in signals if s.kind == "load"]
         events += _update_masses(belief, observed, by_channel, held_map, predicted, loads)
@@ -315,3 +322,23 @@ def _wrist_fz(
     if s is not None:
         return float(s.expected[2]), float(s.observed[2])
     return None
+
+
+def _add_unknown(belief: BeliefWorld, observed: Mapping[str, Any],
+                 vision_std: float) -> list[dict[str, Any]]:
+    """Events of the objects seen that the belief does not hold, each added as an obstacle."""
+    events = []
+    for ch in sorted(observed):
+        kind, name = split_channel(ch)
+        if kind != "object_visible" or not observed[ch] or belief.knows(name):
+            continue
+        parts = [channel(k, name) for k in ("object_shape", "object_size",
+                                            "object_orientation", "object_position")]
+        if not all(p in observed for p in parts):
+            continue  # seen, but not what it is: nothing to add
+        shape, size, quat, pos = (observed[p] for p in parts)
+        pose = Pose((float(pos[0]), float(pos[1]), float(pos[2])),
+                    (float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])))
+        belief.add_obstacle(name, shape, size, pose, vision_std)
+        events.append(_event(name, "visible", False, True, ch, "added"))
+    return events
