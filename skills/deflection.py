@@ -31,6 +31,19 @@ Where the equations as printed leave something open, the choices here:
   straight at the obstacle, ``n × ṁ`` vanishes; then the previous direction is
   kept, and without one the component of ``fallback`` (default world up: over
   the obstacle) perpendicular to the motion is used.
+* The sign of ``n × ṁ`` depends only on which side of the motion the obstacle
+  lies: beside a horizontal path on its right it points down, into the table.
+  Both signs add the same distance, so the one kept is the one that continues
+  the previous direction, and without one the one that does not point clearly
+  against ``fallback`` (more than :data:`AGAINST_FALLBACK` of its length): a
+  point passing an obstacle beside it goes over it, never under.
+* Obstacles are spheres (:class:`Sphere`) or the skills' collision shapes
+  (:class:`skills.collision.Obstacle`: box, cylinder, sphere at a pose); for
+  those, ``o_x`` is the exact closest surface point (:func:`closest_point`)
+  and ``n = x − o_x``, from the centre when ``x`` is inside.
+* Eq. 18 needs the path's motion: where the nominal path stands still (before
+  it starts, after it ends: ``ṁ = 0``) there is nothing to deflect and ``d = 0``,
+  so the goal of eq. 19 comes back to the path's end at the bounded speed.
 
 The functions are pure; :class:`Deflector` keeps the one piece of state (the
 last direction) and the rate-limited goal of eq. 19.
@@ -42,6 +55,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from forethought.skills.collision import Obstacle, signed_distance
+
+#: A direction whose component along ``fallback`` is below minus this (of its unit
+#: length) points against it and is turned round (when no previous direction decides).
+AGAINST_FALLBACK = 0.1
 
 
 @dataclass(frozen=True)
@@ -68,6 +87,41 @@ def sphere_distance(x: np.ndarray, sphere: Sphere) -> tuple[float, np.ndarray]:
     if r < 1e-12:
         return 0.0, np.zeros(3)
     return max(r - sphere.radius, 0.0), v / r
+
+
+def closest_point(x: np.ndarray, ob: Obstacle) -> tuple[np.ndarray, bool]:
+    """The point ``o_x`` (3,) m of obstacle ``ob``'s surface closest to ``x`` (3,) m, and
+    whether ``x`` is inside (then ``o_x`` is ``x`` itself)."""
+    local = ob.rotation.T @ (np.asarray(x, dtype=float) - ob.center)
+    if ob.kind == "sphere":
+        r = float(np.linalg.norm(local))
+        if r <= ob.half[0]:
+            return np.asarray(x, dtype=float).copy(), True
+        q = local * (ob.half[0] / r)
+    elif ob.kind == "box":
+        q = np.clip(local, -ob.half, ob.half)
+        if np.array_equal(q, local):
+            return np.asarray(x, dtype=float).copy(), True
+    else:  # cylinder, axis along local z
+        rho = float(np.hypot(local[0], local[1]))
+        z = min(max(float(local[2]), -ob.half[2]), ob.half[2])
+        if rho <= ob.half[0] and z == local[2]:
+            return np.asarray(x, dtype=float).copy(), True
+        k = min(1.0, ob.half[0] / rho) if rho > 0.0 else 0.0
+        q = np.array([local[0] * k, local[1] * k, z])
+    return ob.center + ob.rotation @ q, False
+
+
+def obstacle_distance(x: np.ndarray, ob: Sphere | Obstacle) -> tuple[float, np.ndarray]:
+    """Distance (m, >= 0; 0 inside) of ``x`` (3,) from ``ob``'s surface, and the unit
+    direction (3,) of ``x − o_x`` (from the centre for a :class:`Sphere`, or when inside)."""
+    if isinstance(ob, Sphere):
+        return sphere_distance(x, ob)
+    o, inside = closest_point(x, ob)
+    v = (x - ob.center) if inside else (x - o)
+    n = float(np.sqrt(v @ v))
+    d = 0.0 if inside else n
+    return d, (v / n if n > 1e-12 else np.zeros(3))
 
 
 def blend_factor(d_obs: float, d_min: float, d_max: float) -> float:
@@ -97,7 +151,13 @@ def deflection_direction(
     norm = float(np.sqrt(c @ c))
     scale = float(np.sqrt((away @ away) * (step @ step)))
     if scale > 0.0 and norm > 1e-3 * scale:
-        return c / norm
+        c /= norm
+        # Either sign adds the same distance: continue the previous side, else not
+        # against the fallback (over an obstacle beside the path, not into the table).
+        if previous is not None:
+            return -c if float(c @ previous) < 0.0 else c
+        fn = float(np.sqrt(fallback @ fallback))
+        return -c if fn > 0.0 and float(c @ fallback) < -AGAINST_FALLBACK * fn else c
     if previous is not None:
         return previous
     s2 = float(step @ step)
@@ -145,7 +205,7 @@ class Deflector:
         Length scale of eq. 18; default ``d_max``.
     fallback : (3,) ndarray
         Preferred side when the path heads straight at an obstacle (default up).
-    obstacles : list of Sphere
+    obstacles : list of Sphere or skills.collision.Obstacle
         What is known now; :meth:`add` appends one perceived during the motion.
     """
 
@@ -154,7 +214,7 @@ class Deflector:
     max_speed: float
     amplitude: float | None = None
     fallback: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
-    obstacles: list[Sphere] = field(default_factory=list)
+    obstacles: list[Sphere | Obstacle] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.d_min < self.d_max:
@@ -169,7 +229,7 @@ class Deflector:
         self._goal: np.ndarray | None = None
         self.d_obs = float("inf")
 
-    def add(self, obstacle: Sphere) -> None:
+    def add(self, obstacle: Sphere | Obstacle) -> None:
         """Add an obstacle (for example one just perceived)."""
         self.obstacles.append(obstacle)
 
@@ -187,8 +247,8 @@ class Deflector:
         best = float("inf")
         away = np.zeros(3)
         for ob in self.obstacles:
-            d_n, a_n = sphere_distance(p_n, ob)
-            d_p, _ = sphere_distance(p, ob)
+            d_n, a_n = obstacle_distance(p_n, ob)
+            d_p, _ = obstacle_distance(p, ob)
             d = min(d_n, d_p)
             if d < best:
                 best, away = d, a_n
@@ -196,12 +256,20 @@ class Deflector:
         if best >= self.d_max:
             self._direction = None
             return np.zeros(3)
-        direction = deflection_direction(away, p_n - p_n_prev, self._direction, self.fallback)
+        step = p_n - p_n_prev
+        if not step.any():  # the path stands still: nothing to deflect (module docstring)
+            return np.zeros(3)
+        direction = deflection_direction(away, step, self._direction, self.fallback)
         if direction.any():
             self._direction = direction
         assert self.amplitude is not None
         obstacle = obstacle_deflection(best, direction, self.d_max, self.amplitude)
         return blended_deflection(np.zeros(3), obstacle, best, self.d_min, self.d_max)
+
+    @property
+    def current_goal(self) -> np.ndarray | None:
+        """The instantaneous goal ``p_i`` (3,) m of the last :meth:`goal` (None before)."""
+        return self._goal
 
     def goal(self, p: np.ndarray, p_n: np.ndarray, p_n_prev: np.ndarray,
              dt: float) -> np.ndarray:
@@ -214,10 +282,15 @@ class Deflector:
         return self._goal
 
 
-def min_clearance(points: np.ndarray, obstacles: Sequence[Sphere]) -> float:
-    """Smallest distance (m) of any of ``points`` (k, 3) from any obstacle's surface."""
+def min_clearance(points: np.ndarray, obstacles: Sequence[Sphere | Obstacle]) -> float:
+    """Smallest distance (m) of any of ``points`` (k, 3) from any obstacle's surface
+    (negative inside a sphere or a collision shape)."""
     best = float("inf")
+    pts = np.atleast_2d(points)
     for ob in obstacles:
-        d = np.linalg.norm(np.atleast_2d(points) - ob.center, axis=1) - ob.radius
+        if isinstance(ob, Sphere):
+            d = np.linalg.norm(pts - ob.center, axis=1) - ob.radius
+        else:
+            d = signed_distance(pts, np.zeros(len(pts)), ob)
         best = min(best, float(d.min()))
     return best

@@ -27,6 +27,22 @@ Measured each period, from the *measured* joint angles and sensors:
   stretches it without moving it (the grasp matrix's nullspace for two equal
   contacts).
 
+Obstacles (seed 004 §II-D.3, eq. 15-18; :mod:`skills.deflection`). Every
+object the belief holds other than the carried one is an obstacle, and so is
+every object vision reports that the belief does not hold (an unforeseen
+obstacle: its observation carries its shape and size), from the period it is
+first seen: the skill watches the objects every period (:meth:`Skill.see`),
+in the prediction (the belief's vision) and on the robot alike. While any is
+known, ``bimanual_transport`` deflects the absolute position's reference
+around them (:class:`~skills.deflection.Deflector` with ``d_min``, ``d_max``;
+its goal moves at most :data:`DEFLECT_SPEED` times ``speed``), and holds the
+end until the goal has come back to the path's end. Every carrying skill of
+this module records the ``clearance`` signal while obstacles are known: the
+least distance (m) between them and the spheres of both arms
+(:func:`skills.collision.arm_spheres`) and of the carried object (its believed
+shape, :func:`object_spheres`), spheres that contain the links and the object,
+so the figure is a lower bound.
+
 Failures name their cause: the target out of reach (one arm's IK at the end
 pose, before anything moves), a hand's slip (its tactile reading falls below
 ``slip_fraction`` of what it was at the start), the relative pose drifting over
@@ -53,7 +69,16 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
+from forethought.architecture.interfaces.geometry import quat_to_matrix
 from forethought.skills.base import Done, Skill
+from forethought.skills.collision import (
+    Obstacle,
+    arm_spheres,
+    fit_spheres,
+    object_obstacle,
+    signed_distance,
+    world_obstacles,
+)
 from forethought.skills.context import lookup_target
 from forethought.skills.cooperative_control import (
     CooperativeController,
@@ -61,6 +86,7 @@ from forethought.skills.cooperative_control import (
     PosePath,
     relative_drift,
 )
+from forethought.skills.deflection import Deflector
 from forethought.skills.dual_task import CooperativeState, DualArm, grasp_offsets, tilt
 from forethought.skills.kinematics import ArmKinematics, kinematics_for
 
@@ -83,6 +109,61 @@ DRIFT_GAIN = 3.0
 FORCE_DEADBAND = 1.0
 #: Ratio of a minimum-jerk path's peak speed to its mean speed.
 PEAK_RATIO = 1.875
+#: The deflected goal's speed bound (seed 004 eq. 19) as a multiple of the path's peak
+#: speed: the goal keeps up with the path and has as much again to go round an obstacle.
+DEFLECT_SPEED = 1.0
+#: m: the end is held until the deflected goal is this close to the path's end ...
+RETURNED = 1e-3
+#: s: ... for at most this long beyond the time the goal needs at its speed bound.
+RETURN_SLACK = 1.0
+#: Points per side of the grid on a box's faces the object's spheres are fitted to, at
+#: least; and their largest spacing, m.
+GRID = 5
+SPACING = 0.01
+
+
+def object_spheres(shape: str, size: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Spheres that contain an object, in its own frame: centres (k, 3) m and radii (k,) m.
+
+    Sizes as ``ObjectSpec.size``. Fitted (:func:`skills.collision.fit_spheres`) to
+    points on the object's surface: a box's faces on a grid (at least ``GRID`` points
+    a side, at most ``SPACING`` apart), a cylinder's rims at heights as far apart, a
+    sphere's six extremes.
+    """
+    if shape == "box":
+        h = 0.5 * np.asarray(size[:3], dtype=float)
+        # At least every SPACING along each side: no slice of fit_spheres falls between points.
+        axes = [np.linspace(-1.0, 1.0, max(GRID, int(np.ceil(2 * e / SPACING)) + 1)) for e in h]
+        cube = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        pts = cube[np.abs(cube).max(axis=1) == 1.0] * h
+    elif shape == "cylinder":
+        r, half = float(size[0]), 0.5 * float(size[1])
+        a = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+        ring = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+        pts = np.vstack([np.column_stack([ring, np.full(16, z)])
+                         for z in np.linspace(-half, half, max(
+                             GRID, int(np.ceil(2 * half / SPACING)) + 1))])
+    elif shape == "sphere":
+        r = float(size[0])
+        pts = np.vstack([np.eye(3) * r, -np.eye(3) * r])
+    else:
+        raise ValueError(f"object_spheres: shape: expected box, cylinder or sphere, got "
+                         f"{shape!r}")
+    fitted = fit_spheres(pts)
+    return (np.array([c for c, _ in fitted], dtype=float).reshape(-1, 3),
+            np.array([r for _, r in fitted], dtype=float))
+
+
+def least_clearance(centers: np.ndarray, radii: np.ndarray,
+                    obstacles: Mapping[str, Obstacle]) -> tuple[float, str]:
+    """Least distance (m; negative: overlap) of spheres ``centers`` (k, 3) m, ``radii`` (k,) m
+    from any of ``obstacles`` (name -> shape), and the name of the nearest ('' if none)."""
+    best, name = float("inf"), ""
+    for n, ob in obstacles.items():
+        d = float(np.min(signed_distance(centers, radii, ob)))
+        if d < best:
+            best, name = d, n
+    return best, name
 
 
 def signed_internal_force(f1: np.ndarray, f2: np.ndarray, p1: np.ndarray,
@@ -133,6 +214,16 @@ CARRY_SIGNALS = (
                "hands (wrist forces along the hands' axis)"),
     SignalSpec("object_position", "position", "m", "the object's position seen by vision "
                "at the end"),
+    SignalSpec("clearance", "recorded", "m", "least distance between the obstacles known "
+               "(believed or seen) and the spheres of both arms and the object, while any "
+               "is known"),
+)
+
+DEFLECT_PARAMS = (
+    ParamSpec("d_min", "float", "m", 0.2, "distance from an obstacle at which its deflection "
+              "has fully taken over (seed 004 eq. 16)", minimum=0.0),
+    ParamSpec("d_max", "float", "m", 0.4, "distance from an obstacle at which the deflection "
+              "starts (seed 004 eq. 16, 18)", minimum=0.001),
 )
 
 
@@ -140,6 +231,8 @@ class CarryBoth(Skill):
     """What the two-hand carrying skills share: the cooperative loop and its watch."""
 
     watches_objects = True
+    #: Whether the skill deflects its path around obstacles (``d_min``, ``d_max`` params).
+    deflects = False
 
     def _goal(self, p_obj: np.ndarray) -> np.ndarray:
         """Where the object's centre (3,) m should end, from where it is now (``p_obj``)."""
@@ -189,6 +282,7 @@ class CarryBoth(Skill):
         self.drift_t = self.drift_r = self.tilt = self.force = 0.0
         self.shift = 0.0
         self.seen: dict[str, ObjectObservation] = {}
+        self._start_obstacles(state)
 
     def _q(self, state: RobotState) -> np.ndarray:
         return np.concatenate([np.asarray(state.arms[a].q, dtype=float) for a in self.arms])
@@ -213,14 +307,74 @@ class CarryBoth(Skill):
                         f" deg)")
         return None
 
+    def _start_obstacles(self, state: RobotState) -> None:
+        """The obstacles the belief holds, the spheres for the clearance, the deflector."""
+        ctx, p = self.ctx, self.params
+        self.obstacles: dict[str, Obstacle] = {}
+        for ob in world_obstacles(ctx.world, exclude=[p.object]):
+            self.obstacles[ob.name.removeprefix("object '").removesuffix("'")] = ob
+        self.spheres = [arm_spheres(ctx.embodiment, a) for a in self.arms]
+        held = ctx.world.object(p.object)
+        self.obj_local, self.obj_radii = object_spheres(held.shape, held.size)
+        # The object's rotation relative to the absolute frame (rigidly held).
+        st = self.dual.state(self.q_ref)
+        self.obj_rot = st.r_a.T @ quat_to_matrix(held.pose.orientation)
+        self.clearance = float("inf")
+        self.nearest = ""
+        self.deflector: Deflector | None = None
+        self._returned: float | None = None  # s: when the deflected goal came back
+        if self.deflects and self.obstacles:
+            self._attach_deflector(self.path.p0)
+
+    def _attach_deflector(self, p_now: np.ndarray) -> None:
+        """Deflect from now on, starting at the reference position ``p_now`` (3,) m."""
+        p = self.params
+        if not p.d_min < p.d_max:
+            self.error = (f"d_min: expected less than d_max, got d_min {p.d_min} m, d_max "
+                          f"{p.d_max} m")
+            return
+        self.deflector = Deflector(d_min=p.d_min, d_max=p.d_max,
+                                   max_speed=DEFLECT_SPEED * p.speed,
+                                   obstacles=list(self.obstacles.values()))
+        self.ctl.deflector = self.deflector
+        # Restart the controller's reference there (it holds the relative pose of q_ref).
+        self.ctl.start(self.q_ref, p_start=p_now)
+
     def see(self, objects: Mapping[str, ObjectObservation]) -> None:
         self.seen = dict(objects)
+        for name, obs in objects.items():
+            if obs.shape is None or obs.size is None or not obs.visible or obs.pose is None \
+                    or name in self.obstacles or name == self.params.object:
+                continue
+            # Seen, not believed: an unforeseen obstacle, from this period on.
+            ob = object_obstacle(name, obs.shape, obs.size, obs.pose.position,
+                                 obs.pose.orientation)
+            self.obstacles[name] = ob
+            if self.deflector is not None:
+                self.deflector.add(ob)
+            elif self.deflects and hasattr(self, "ctl"):
+                self._attach_deflector(self.path.sample(self.t - self.t_path).p)
+
+    def _measure_clearance(self, q: np.ndarray, st: CooperativeState) -> None:
+        """Least distance of both arms and the object from the known obstacles (signal)."""
+        if not self.obstacles:
+            return
+        centers = [sph.centers(qi) for sph, qi in zip(self.spheres, self.dual.split(q),
+                                                        strict=True)]
+        radii = [sph.radii for sph in self.spheres]
+        rot = st.r_a @ self.obj_rot
+        centers.append(st.p_a + self.grip_offset + self.obj_local @ rot.T)
+        radii.append(self.obj_radii)
+        d, name = least_clearance(np.vstack(centers), np.concatenate(radii), self.obstacles)
+        if d < self.clearance:
+            self.clearance, self.nearest = d, name
 
     def _watch(self, state: RobotState) -> str | None:
         """Update the measured figures; a failure message when a bound is crossed."""
         p = self.params
         q = self._q(state)
         st = self.dual.state(q)
+        self._measure_clearance(q, st)
         d_t, d_r = relative_drift(self.p_r0, self.r_r0, st)
         self.drift_t, self.drift_r = max(self.drift_t, d_t), max(self.drift_r, d_r)
         self.tilt = max(self.tilt, tilt(st.r_a, UP, UP)[1])
@@ -296,8 +450,20 @@ class CarryBoth(Skill):
                                   self.arms[1]: ArmCommand(q=q2.copy(), dq=d2.copy())})
 
     def _finished(self, state: RobotState) -> bool:
-        """True once the path and the settling time are over (overridden by a place)."""
-        return self.t - self.t_path >= self.path.duration + SETTLE
+        """True once the path and the settling time are over (overridden by a place), and a
+        deflected goal is back at the path's end (or could not come back in time)."""
+        late = self.t - self.t_path - self.path.duration
+        if late < SETTLE:
+            return False
+        d = self.deflector
+        if d is None or d.current_goal is None:
+            return True
+        gap = float(np.linalg.norm(d.current_goal - self.path.p1))
+        if gap <= RETURNED:
+            if self._returned is None:
+                self._returned = self.t
+            return self.t - self._returned >= SETTLE
+        return late >= SETTLE + d.d_max / d.max_speed + RETURN_SLACK
 
     def _end(self, state: RobotState) -> Done:
         obs = self.seen.get(self.params.object)
@@ -312,6 +478,9 @@ class CarryBoth(Skill):
                                    f"{np.round(self.goal_obj, 3).tolist()} m: the arms could "
                                    f"not follow the path (joint limits or speed)")
         seen = "" if where is None else f", seen at {np.round(where, 3).tolist()} m"
+        if self.obstacles and np.isfinite(self.clearance):
+            seen += (f"; least clearance {self.clearance * 100:.1f} cm (from "
+                     f"'{self.nearest}')")
         return Done("success", f"carried to {np.round(p_obj, 3).tolist()} m{seen}; drift "
                                f"{self.drift_t * 1e3:.2f} mm / {np.degrees(self.drift_r):.2f} "
                                f"deg, tilt {np.degrees(self.tilt):.2f} deg, internal force "
@@ -342,6 +511,8 @@ class CarryBoth(Skill):
         out.update(drift_translation=self.drift_t * 1e3, drift_rotation=float(
             np.degrees(self.drift_r)), tilt=float(np.degrees(self.tilt)),
             internal_force=self.force)
+        if self.obstacles and np.isfinite(self.clearance):
+            out["clearance"] = self.clearance
         obs = self.seen.get(self.params.object)
         if obs is not None and obs.visible and obs.pose is not None:
             out["object_position"] = [float(v) for v in obs.pose.position]
@@ -360,12 +531,15 @@ class BimanualTransport(CarryBoth):
                       "(its x and y; the height is the carrying height)"),
             ParamSpec("offset", "vec3", "m", (0.0, 0.0, 0.0), "added to the target position"),
             *CARRY_PARAMS,
+            *DEFLECT_PARAMS,
         ),
         hands=PORTS,
         signals=CARRY_SIGNALS,
         needs=frozenset({"arms>=2", "wrist_wrench"}),
         timeout=30.0,
     )
+
+    deflects = True
 
     def _goal(self, p_obj: np.ndarray) -> np.ndarray:
         target, _, _ = lookup_target(self.ctx.world, self.params.target)
