@@ -30,6 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from forethought.architecture.executor import EpisodeResult
 from forethought.architecture.interfaces.errors import InputError
 from forethought.architecture.runner import load_all, local_robot, run_episode
 
@@ -57,6 +58,20 @@ def carry_figures(trace: Path) -> dict[str, float]:
             v = float(value) * (100.0 if name == "skill:clearance" else 1.0)
             out[name] = worst(out.get(name, v), v)
     return out
+
+
+def why_failed(result: EpisodeResult) -> str:
+    """One line on why an episode did not succeed: its fault, its failure, or the last
+    state that did not end in success (with its message), or the unmet conditions."""
+    if result.fault:
+        return f"fault: {result.fault}"
+    if result.failure:
+        return f"failure: {result.failure}"
+    bad = [r for r in result.states if r.actual != "success" and r.path != "(start)"]
+    if bad:
+        return f"state {bad[-1].path} ({bad[-1].skill}): {bad[-1].actual}: {bad[-1].message}"
+    unmet = [k for k, v in result.conditions.items() if not v]
+    return f"conditions not met: {', '.join(unmet) or 'none'}; outcome {result.outcome}"
 
 
 def _print_carry(figures: list[dict[str, float]], embodiment: str) -> None:
@@ -121,6 +136,8 @@ def bench(task: str, embodiment: str, episodes: int, scenario: str = "nominal",
               f"{bus / wall:6.0%} {rest / wall:6.0%} {len(result.surprises):5d}"
               + "".join(f" {CARRY_SIGNALS[c][0]} {v:.2f} {CARRY_SIGNALS[c][1]}"
                         for c, v in carry.items()), flush=True)
+        if not result.success:
+            print(f"       why: {why_failed(result)}", flush=True)
     n = len(rows)
     succ = sum(1 for r in rows if r[0])
     sims = [r[1] for r in rows]
