@@ -169,6 +169,7 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         self._by_body: dict[int, str] = {}
         self._removed: set[str] = set()
         self._unforeseen: dict[str, ObjectSpec] = {}  # added with seen_within
+        self._unforeseen_rng: np.random.Generator | None = None  # their vision noise
         self._pushes: list[tuple[int, Push]] = []
         self._steps = 0
         self._saved: dict[int, SavedState] = {}
@@ -245,6 +246,10 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         self._add_body(spec, fixed, seen_within)
         if seen_within is not None:
             self._unforeseen[spec.name] = spec
+            if self._unforeseen_rng is None and self.rng is not None:
+                # Its own stream (spawning does not advance the world's): an obstacle seen
+                # or not leaves the noise of every other sensor as it was for this seed.
+                self._unforeseen_rng = self.rng.spawn(1)[0]
         self._raw = None
         self._forget_velocities()
 
@@ -358,13 +363,14 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
                     continue
                 spec = self._unforeseen[name]
                 shape, size = spec.shape, spec.size
+                rng = self._unforeseen_rng
             else:
-                shape, size = None, None
+                shape, size, rng = None, None, self.rng
             pose = None if name in self._removed else self._pose_of(obj.body)
             if pose is None or pose.position[2] < VISIBLE_MIN_Z:
                 out[name] = ObjectObservation(name, False, None, max(std, VISION_STD_FLOOR))
                 continue
-            p = gaussian(np.array(pose.position), std, self.rng)
+            p = gaussian(np.array(pose.position), std, rng)
             seen = Pose((float(p[0]), float(p[1]), float(p[2])), pose.orientation)
             out[name] = ObjectObservation(name, True, seen, max(std, VISION_STD_FLOOR),
                                           shape, size)

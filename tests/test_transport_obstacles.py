@@ -29,11 +29,8 @@ from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills.base import SkillContext, SkillRunner
 from forethought.skills.collision import object_obstacle, signed_distance
 from forethought.skills.kinematics import kinematics_for
-from forethought.skills.library.bimanual_transport import (
-    BimanualTransport,
-    least_clearance,
-    object_spheres,
-)
+from forethought.skills.library.bimanual_transport import BimanualTransport
+from forethought.skills.obstacle_clearance import least_clearance, object_spheres
 
 SEEN_FROM = 15  # the period from which vision reports the unforeseen post
 RADIUS = 0.03  # m, of the post

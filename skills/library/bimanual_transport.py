@@ -40,8 +40,8 @@ end until the goal has come back to the path's end. Every carrying skill of
 this module records the ``clearance`` signal while obstacles are known: the
 least distance (m) between them and the spheres of both arms
 (:func:`skills.collision.arm_spheres`) and of the carried object (its believed
-shape, :func:`object_spheres`), spheres that contain the links and the object,
-so the figure is a lower bound.
+shape, :func:`skills.obstacle_clearance.object_spheres`), spheres that contain the
+links and the object, so the figure is a lower bound.
 
 Failures name their cause: the target out of reach (one arm's IK at the end
 pose, before anything moves), a hand's slip (its tactile reading falls below
@@ -71,14 +71,7 @@ from forethought.architecture.interfaces import (
 )
 from forethought.architecture.interfaces.geometry import quat_to_matrix
 from forethought.skills.base import Done, Skill
-from forethought.skills.collision import (
-    Obstacle,
-    arm_spheres,
-    fit_spheres,
-    object_obstacle,
-    signed_distance,
-    world_obstacles,
-)
+from forethought.skills.collision import Obstacle, arm_spheres, object_obstacle, world_obstacles
 from forethought.skills.context import lookup_target
 from forethought.skills.cooperative_control import (
     CooperativeController,
@@ -89,6 +82,7 @@ from forethought.skills.cooperative_control import (
 from forethought.skills.deflection import Deflector
 from forethought.skills.dual_task import CooperativeState, DualArm, grasp_offsets, tilt
 from forethought.skills.kinematics import ArmKinematics, kinematics_for
+from forethought.skills.obstacle_clearance import least_clearance, object_spheres
 
 PORTS = ("first", "second")
 UP = np.array([0.0, 0.0, 1.0])
@@ -116,56 +110,6 @@ DEFLECT_SPEED = 1.0
 RETURNED = 1e-3
 #: s: ... for at most this long beyond the time the goal needs at its speed bound.
 RETURN_SLACK = 1.0
-#: Points per side of the grid on a box's faces the object's spheres are fitted to, at
-#: least; and their largest spacing, m.
-GRID = 5
-SPACING = 0.01
-
-
-def object_spheres(shape: str, size: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Spheres that contain an object, in its own frame: centres (k, 3) m and radii (k,) m.
-
-    Sizes as ``ObjectSpec.size``. Fitted (:func:`skills.collision.fit_spheres`) to
-    points on the object's surface: a box's faces on a grid (at least ``GRID`` points
-    a side, at most ``SPACING`` apart), a cylinder's rims at heights as far apart, a
-    sphere's six extremes.
-    """
-    if shape == "box":
-        h = 0.5 * np.asarray(size[:3], dtype=float)
-        # At least every SPACING along each side: no slice of fit_spheres falls between points.
-        axes = [np.linspace(-1.0, 1.0, max(GRID, int(np.ceil(2 * e / SPACING)) + 1)) for e in h]
-        cube = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        pts = cube[np.abs(cube).max(axis=1) == 1.0] * h
-    elif shape == "cylinder":
-        r, half = float(size[0]), 0.5 * float(size[1])
-        a = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
-        ring = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
-        pts = np.vstack([np.column_stack([ring, np.full(16, z)])
-                         for z in np.linspace(-half, half, max(
-                             GRID, int(np.ceil(2 * half / SPACING)) + 1))])
-    elif shape == "sphere":
-        r = float(size[0])
-        pts = np.vstack([np.eye(3) * r, -np.eye(3) * r])
-    else:
-        raise ValueError(f"object_spheres: shape: expected box, cylinder or sphere, got "
-                         f"{shape!r}")
-    fitted = fit_spheres(pts)
-    return (np.array([c for c, _ in fitted], dtype=float).reshape(-1, 3),
-            np.array([r for _, r in fitted], dtype=float))
-
-
-def least_clearance(centers: np.ndarray, radii: np.ndarray,
-                    obstacles: Mapping[str, Obstacle]) -> tuple[float, str]:
-    """Least distance (m; negative: overlap) of spheres ``centers`` (k, 3) m, ``radii`` (k,) m
-    from any of ``obstacles`` (name -> shape), and the name of the nearest ('' if none)."""
-    best, name = float("inf"), ""
-    for n, ob in obstacles.items():
-        d = float(np.min(signed_distance(centers, radii, ob)))
-        if d < best:
-            best, name = d, n
-    return best, name
-
-
 def signed_internal_force(f1: np.ndarray, f2: np.ndarray, p1: np.ndarray,
                           p2: np.ndarray) -> float:
     """Internal force (N) between two hands at ``p1``, ``p2`` (3,) m with wrist forces ``f1``,
