@@ -34,6 +34,7 @@ priorities.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
@@ -44,16 +45,13 @@ from forethought.skills.deflection import Deflector
 from forethought.skills.dual_task import (
     CooperativeState,
     DualArm,
-    tilt,
+    skew,
     tilt_basis,
-    tilt_jacobian,
 )
 from forethought.skills.motion import cartesian_minimum_jerk, minimum_jerk_shape
 from forethought.skills.task_priority import (
     Damping,
-    Task,
     TaskPriority,
-    joint_limit_task,
     scale_to_limits,
 )
 
@@ -199,11 +197,36 @@ class CooperativeController:
         self.solver = TaskPriority(dual.n, self.settings.damping, self.settings.scheme)
         s = self.settings
         self._margin = s.joint_margin * (dual.upper - dual.lower)
+        self._lo = dual.lower + self._margin
+        self._hi = dual.upper - self._margin
         self._velocity_limits = s.velocity_fraction * dual.velocity_limits
-        self._rows = {"pose": np.arange(6), "position_yaw": np.arange(4),
-                      "position": np.arange(3)}[s.absolute_rows]
+        self._top_gain = max(s.relative_gain, s.absolute_gain, s.tilt_gain, s.joint_limit_gain)
+        # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6), the
+        # absolute linear velocity (3), the absolute angular rows (up for "position_yaw",
+        # all three for "pose", none for "position") and the two tilt rows, filled per step.
+        ang = {"pose": np.eye(3), "position_yaw": s.world_up[None, :],
+               "position": np.zeros((0, 3))}[s.absolute_rows]
+        self._angular = np.vstack((ang, np.zeros((2, 3))))
+        self._n_abs = 3 + ang.shape[0]
+        # All task velocities as one product: xdot = gains . z with the errors and the
+        # feed-forward z = (p_r0 - p_r, log(R_r0 R_r^T), p_n - p_a, log(R_ref R_a^T), y, v_n,
+        # w_ref) (20,): K_r e_r (6), v_n + K_a e_p (3), K (w_ref + K_a e_w) (k), -K_t y (2).
+        k = ang.shape[0]
+        gains = np.zeros((8 + self._n_abs, 20))
+        gains[0:6, 0:6] = s.relative_gain * np.eye(6)
+        gains[6:9, 6:9] = s.absolute_gain * np.eye(3)
+        gains[6:9, 14:17] = np.eye(3)
+        gains[9:9 + k, 9:12] = s.absolute_gain * ang
+        gains[9:9 + k, 17:20] = ang
+        gains[9 + k:, 12:14] = -s.tilt_gain * np.eye(2)
+        self._gains = gains
         self._relative: tuple[np.ndarray, np.ndarray] | None = None
         self._tilt_basis = tilt_basis(s.world_up)
+        self._neg_tilt_basis = -self._tilt_basis
+        self._tilt_on_sq = float(np.sin(s.tilt_on)) ** 2
+        self._cos_on, self._cos_off = math.cos(s.tilt_on), math.cos(s.tilt_off)
+        self._rate = np.full(dual.n, s.joint_limit_rate)
+        self._eye = np.eye(dual.n)
         self._nominal_prev = np.zeros(3)
         self._goal_prev = np.zeros(3)
         self.tilt_active = False
@@ -239,8 +262,7 @@ class CooperativeController:
         self._relative = (self._relative[0] + np.asarray(dp, dtype=float), self._relative[1])
 
     def _check_period(self, dt: float) -> None:
-        s = self.settings
-        top = max(s.relative_gain, s.absolute_gain, s.tilt_gain, s.joint_limit_gain)
+        top = self._top_gain
         if not 0.0 < top * dt < 1.0:
             raise ValueError(f"dt: expected 0 < max gain * dt < 1, got {top} * {dt}")
 
@@ -250,6 +272,11 @@ class CooperativeController:
         ``dt`` (s) is the control period. With a deflector, the reference position
         is the nominal ``p_n`` of seed 004 eq. 15-19: the controller remembers the
         last one for the motion direction of eq. 18 and follows the rate-limited goal.
+
+        Levels 1-3 (and 4 when a joint is in its band) are stacked into one Jacobian
+        and one velocity and solved by :meth:`TaskPriority.solve_stacked`; a step is
+        then about a hundred small-array operations (``.dot``, not ``@``: numpy's matmul
+        ufunc costs 2.5 times the method on these sizes).
         """
         if self._relative is None:
             raise RuntimeError("CooperativeController.step: call start(q) first")
@@ -258,13 +285,6 @@ class CooperativeController:
         q = np.asarray(q, dtype=float)
         st = self.dual.state(q)
         self.last_state = st
-        # 1. relative pose, held at its value at the start (seed 004 eq. 6b).
-        p_r0, r_r0 = self._relative
-        e_r = np.empty(6)
-        np.subtract(p_r0, st.p_r, out=e_r[:3])
-        e_r[3:] = pin.log3(r_r0 @ st.r_r.T)
-        e_r *= s.relative_gain
-        tasks: list[Task] = [(st.j_r, e_r)]
         # 2. absolute pose along the (deflected) reference.
         p_n, v_n = ref.p, ref.v
         if self.deflector is not None:
@@ -273,59 +293,80 @@ class CooperativeController:
             v_n = (goal - self._goal_prev) / dt
             self._goal_prev = goal
             p_n = goal
-        e_w = pin.log3(ref.r @ st.r_a.T)
-        ka = s.absolute_gain
-        if s.absolute_rows == "position_yaw":
-            ja = np.empty((4, self.dual.n))
-            ja[:3] = st.j_a[:3]
-            np.matmul(s.world_up, st.j_a[3:], out=ja[3])
-            xa = np.empty(4)
-            xa[:3] = v_n + ka * (p_n - st.p_a)
-            xa[3] = s.world_up @ (ref.w + ka * e_w)
-        else:
-            xa = np.concatenate([v_n + ka * (p_n - st.p_a), ref.w + ka * e_w])[self._rows]
-            ja = st.j_a[self._rows]
-        tasks.append((ja, xa))
-        # 3. tilt of the object's up axis: a set (cone) with hysteresis.
-        y, angle = tilt(st.r_a, s.object_axis, s.world_up, self._tilt_basis)
-        self.tilt_active = angle > (s.tilt_off if self.tilt_active else s.tilt_on)
-        j_t = tilt_jacobian(st.r_a, s.object_axis, s.world_up, st.j_a[3:], self._tilt_basis)
-        tasks.append((j_t, -s.tilt_gain * y) if self.tilt_active else None)
-        # 4. joint limits: rows only for joints in the band near a limit.
-        margin = self._margin
-        jl = (joint_limit_task(q, self.dual.lower, self.dual.upper, margin, s.joint_limit_gain)
-              if s.joint_limits else None)
-        if jl is not None:
-            jl = (jl[0], np.clip(jl[1], -s.joint_limit_rate, s.joint_limit_rate))
-        tasks.append(jl)
-        qdot = self.solver.solve(tasks)
+        # 3. tilt of the object's up axis: a set (cone) with hysteresis (angle > tilt_on,
+        # as cos(angle) < cos(tilt_on)). Its rows -E [l_z]x J_w (tilt_jacobian) are the
+        # last two angular rows of the stack.
+        lz = st.r_a.dot(s.object_axis)
+        y = self._tilt_basis.dot(lz)
+        cos_tilt = float(lz.dot(s.world_up))
+        self.tilt_active = cos_tilt < (self._cos_off if self.tilt_active else self._cos_on)
+        angular = self._angular
+        angular[-2:] = self._neg_tilt_basis.dot(skew(lz))
+        jac = self.dual.task_rows(st, angular)
+        # Task velocities (see __init__): 1. the relative pose held at its start (seed 004
+        # eq. 6b); 2. the absolute pose's feed-forward and error; 3. the tilt.
+        p_r0, r_r0 = self._relative
+        xdot = self._gains.dot(np.concatenate((
+            p_r0 - st.p_r, pin.log3(r_r0.dot(st.r_r.T)), p_n - st.p_a,
+            pin.log3(ref.r.dot(st.r_a.T)), y, v_n, ref.w)))
+        top = 6 + self._n_abs  # rows of levels 1 and 2
+        # 4. joint limits: rows only for joints in the band near a limit
+        # (skills.task_priority.joint_limit_task), their speed bounded.
+        outside = None
+        limits: tuple[np.ndarray, np.ndarray] | None = None
+        if s.joint_limits:
+            border = np.minimum(np.maximum(q, self._lo), self._hi)
+            outside = border != q
+            if np.count_nonzero(outside):
+                rate = (border - q)[outside]
+                rate *= s.joint_limit_gain
+                bound = self._rate[:rate.shape[0]]
+                np.minimum(rate, bound, out=rate)
+                np.maximum(rate, -bound, out=rate)
+                limits = (self._eye.compress(outside, axis=0), rate)
+        qdot = self._solve(jac, xdot, top, limits)
         # Set-based activation (seed 004 §II-B, conditions (b), (c)): a set task that is
         # inactive but would leave its set during this step enters the hierarchy, and the
         # step is solved again: the tilt is driven back toward level, a joint that would
         # cross into its limit band is held where it is.
         again = False
         if not self.tilt_active:
-            y_next = y + (j_t @ qdot) * dt
-            if float(y_next @ y_next) > np.sin(s.tilt_on) ** 2:
+            y_next = jac[top:].dot(qdot)
+            y_next *= dt
+            y_next += y
+            if float(y_next.dot(y_next)) > self._tilt_on_sq:
                 self.tilt_active = again = True
-                tasks[2] = (j_t, -s.tilt_gain * y)
-        q_next = q + qdot * dt
-        lo, hi = self.dual.lower + margin, self.dual.upper - margin
-        crossing = ((q_next < lo) & (q >= lo)) | ((q_next > hi) & (q <= hi))
-        if s.joint_limits and crossing.any():
-            again = True
-            idx = np.flatnonzero(crossing)
-            rows = np.zeros((idx.size, self.dual.n))
-            rows[np.arange(idx.size), idx] = 1.0
-            tasks[3] = ((rows, np.zeros(idx.size)) if jl is None else
-                        (np.vstack([jl[0], rows]), np.concatenate([jl[1], np.zeros(idx.size)])))
+        if outside is not None:
+            q_next = qdot * dt
+            q_next += q
+            crossing = (q_next < self._lo) | (q_next > self._hi)
+            crossing = crossing > outside  # only joints inside the band before the step
+            if np.count_nonzero(crossing):
+                again = True
+                rows = self._eye.compress(crossing, axis=0)
+                hold = np.zeros(rows.shape[0])
+                limits = ((rows, hold) if limits is None else
+                          (np.concatenate((limits[0], rows)), np.concatenate((limits[1], hold))))
         if again:
-            qdot = self.solver.solve(tasks)
+            qdot = self._solve(jac, xdot, top, limits)
         self.resolved = again
-        jl_task = tasks[3]
-        self.limit_joints = 0 if jl_task is None else jl_task[0].shape[0]
+        self.limit_joints = 0 if limits is None else limits[0].shape[0]
         qdot, self.scale = scale_to_limits(qdot, self._velocity_limits)
         return qdot
+
+    def _solve(self, jac: np.ndarray, xdot: np.ndarray, top: int,
+               limits: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+        """The four levels: ``jac``/``xdot`` hold levels 1-3 (3's two rows last, used while
+        the tilt task is active), ``limits`` level 4."""
+        n_abs = top - 6
+        if not self.tilt_active:
+            jac, xdot = jac[:top], xdot[:top]
+        tilt_rows = 2 if self.tilt_active else 0
+        if limits is None:
+            return self.solver.solve_stacked(jac, xdot, (6, n_abs, tilt_rows, 0))
+        return self.solver.solve_stacked(np.concatenate((jac, limits[0])),
+                                         np.concatenate((xdot, limits[1])),
+                                         (6, n_abs, tilt_rows, limits[0].shape[0]))
 
 
 def relative_drift(p_r0: np.ndarray, r_r0: np.ndarray, state: CooperativeState

@@ -46,6 +46,7 @@ Joint vectors are ``q = [q_1; q_2]`` with each arm's joints ordered as its
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -231,9 +232,9 @@ def tilt(r_a: np.ndarray, axis: np.ndarray, up: np.ndarray,
     angle : float
         ``φ = arccos(⟨l_z, l⟩)`` in rad.
     """
-    lz = r_a @ axis
+    lz = r_a.dot(axis)
     e = tilt_basis(up) if basis is None else basis
-    return e @ lz, float(np.arccos(min(max(float(lz @ up), -1.0), 1.0)))
+    return e.dot(lz), math.acos(min(max(float(lz.dot(up)), -1.0), 1.0))
 
 
 def tilt_jacobian(r_a: np.ndarray, axis: np.ndarray, up: np.ndarray,
@@ -244,7 +245,8 @@ def tilt_jacobian(r_a: np.ndarray, axis: np.ndarray, up: np.ndarray,
     Table I gives the 1-row form ``−2 (l − l_z)ᵀ J``; the two rows here keep full
     rank at ``l_z = l``, where the 1-row form vanishes.
     """
-    return -(tilt_basis(up) @ skew(r_a @ axis)) @ jac_angular
+    e = tilt_basis(up) if basis is None else basis
+    return -(e.dot(skew(r_a.dot(axis)))).dot(jac_angular)
 
 
 def _check_relative_angle(phi: np.ndarray) -> None:
@@ -259,19 +261,44 @@ def _check_relative_angle(phi: np.ndarray) -> None:
 class CooperativeState:
     """The two hands and their cooperative variables at one joint vector (see :class:`DualArm`).
 
-    Attributes: hands ``p1, r1, p2, r2`` (offsets applied), relative pose ``p_r, r_r``,
-    absolute pose ``p_a, r_a``, Jacobians ``j_r`` and ``j_a`` (6, n1 + n2) (twist rows as in
-    :func:`relative_jacobian` and :func:`absolute_jacobian`).
+    Attributes: hands ``p1, r1, p2, r2`` (offsets applied) and their Jacobians ``j1``,
+    ``j2`` (6, n_i) (world axes, at the offset frames), relative pose ``p_r, r_r``,
+    absolute pose ``p_a, r_a``, the map ``b`` (3, 3) of :func:`absolute_rotation_map`, and
+    Jacobians ``j_r`` and ``j_a`` (6, n1 + n2) (twist rows as in :func:`relative_jacobian`
+    and :func:`absolute_jacobian`), computed on first use (the controller stacks its
+    rows with :meth:`DualArm.task_rows` instead).
     """
 
-    __slots__ = ("j_a", "j_r", "p1", "p2", "p_a", "p_r", "r1", "r2", "r_a", "r_r")
+    __slots__ = ("_j_a", "_j_r", "b", "j1", "j2", "p1", "p2", "p_a", "p_r", "r1", "r2", "r_a",
+                 "r_r")
 
-    def __init__(self, p1: np.ndarray, r1: np.ndarray, p2: np.ndarray, r2: np.ndarray,
-                 p_r: np.ndarray, r_r: np.ndarray, p_a: np.ndarray, r_a: np.ndarray,
-                 j_r: np.ndarray, j_a: np.ndarray) -> None:
-        self.p1, self.r1, self.p2, self.r2 = p1, r1, p2, r2
-        self.p_r, self.r_r, self.p_a, self.r_a = p_r, r_r, p_a, r_a
-        self.j_r, self.j_a = j_r, j_a
+    def __init__(self, p1: np.ndarray, r1: np.ndarray, j1: np.ndarray, p2: np.ndarray,
+                 r2: np.ndarray, j2: np.ndarray, p_r: np.ndarray, r_r: np.ndarray,
+                 p_a: np.ndarray, r_a: np.ndarray, b: np.ndarray) -> None:
+        self.p1, self.r1, self.j1, self.p2, self.r2, self.j2 = p1, r1, j1, p2, r2, j2
+        self.p_r, self.r_r, self.p_a, self.r_a, self.b = p_r, r_r, p_a, r_a, b
+        self._j_r: np.ndarray | None = None
+        self._j_a: np.ndarray | None = None
+
+    @property
+    def j_r(self) -> np.ndarray:
+        """Relative Jacobian (6, n1 + n2), seed 004 eq. 5a (:func:`relative_jacobian`)."""
+        if self._j_r is None:
+            self._j_r = relative_jacobian(self.p1, self.j1, self.p2, self.r2, self.j2)
+        return self._j_r
+
+    @property
+    def j_a(self) -> np.ndarray:
+        """Absolute Jacobian (6, n1 + n2), seed 004 eq. 5b (:func:`absolute_jacobian`)."""
+        if self._j_a is None:
+            j1, j2, n1 = self.j1, self.j2, self.j1.shape[1]
+            out = np.empty((6, n1 + j2.shape[1]))
+            out[:3, :n1] = 0.5 * j1[:3]
+            out[:3, n1:] = 0.5 * j2[:3]
+            out[3:, :n1] = self.b.dot(j1[3:])
+            out[3:, n1:] = (np.eye(3) - self.b).dot(j2[3:])
+            self._j_a = out
+        return self._j_a
 
 
 Offset = tuple[np.ndarray, np.ndarray]
@@ -289,6 +316,11 @@ class DualArm:
     offsets : pair of (g_p (3,) m, g_r (3, 3)), optional
         Constant frame offsets in each hand's frame (see :func:`grasp_offsets`);
         identity when omitted.
+
+    The DualArm keeps its own copy of each arm's pinocchio model, with the offset
+    hand frame added to it as a frame on the tip's joint: pinocchio then gives that
+    frame's pose and Jacobian directly (no lever arm to add per step), and the arms'
+    own models and data are left as they were.
     """
 
     def __init__(self, arm1: ArmModel, arm2: ArmModel,
@@ -304,9 +336,21 @@ class DualArm:
         # Arms whose pinocchio order is the arm's order take q directly (no copy, no permute).
         self._direct = tuple(bool(a.model.nq == a.n and np.array_equal(a.perm, np.arange(a.n)))
                              for a in (arm1, arm2))
-        self._k = np.empty((6, self.n))
-        self._shifted: tuple[bool, ...] = (False, False)
-        self._turned: tuple[bool, ...] = (False, False)
+        self._models: list[pin.Model] = []
+        self._datas: list[pin.Data] = []
+        self._frames: list[int] = []
+        for i, arm in enumerate(self.arms):
+            model = pin.Model(arm.model)
+            tip = model.frames[arm.tip_id]
+            self._frames.append(int(model.addFrame(pin.Frame(
+                f"forethought_dual_hand_{i}", tip.parentJoint, arm.tip_id, tip.placement,
+                pin.FrameType.OP_FRAME), False)))
+            self._models.append(model)
+            self._datas.append(model.createData())
+        # task_rows: T (rows, 12) maps the two hand twists (v1, w1, v2, w2) to the rows;
+        # blockdiag(J1, J2) (12, n) takes the hands' Jacobians.
+        self._blocks = np.zeros((12, self.n))
+        self._t: dict[int, np.ndarray] = {}
         self.offsets: tuple[Offset, Offset] = ((np.zeros(3), np.eye(3)),
                                                (np.zeros(3), np.eye(3)))
         if offsets is not None:
@@ -324,8 +368,11 @@ class DualArm:
                 raise ValueError(f"offsets[{i}]: rotation is not orthonormal")
             checked.append((g_p, g_r))
         self.offsets = (checked[0], checked[1])
-        self._shifted = tuple(bool(g[0].any()) for g in checked)
-        self._turned = tuple(not np.array_equal(g[1], np.eye(3)) for g in checked)
+        for arm, model, fid, (g_p, g_r) in zip(self.arms, self._models, self._frames, checked,
+                                               strict=True):
+            frame = model.frames[fid]
+            frame.placement = arm.model.frames[arm.tip_id].placement * pin.SE3(g_r, g_p)
+            model.frames[fid] = frame
 
     def split(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``q`` (n1 + n2,) -> (q1 (n1,), q2 (n2,)); ValueError on a wrong shape."""
@@ -337,62 +384,83 @@ class DualArm:
         """Hand ``i`` (0 or 1) with its offset: position (3,) m, rotation (3, 3), Jacobian (6, n_i).
 
         One pinocchio call per arm: ``computeFrameJacobian`` runs the forward pass
-        along the tip's support and updates the tip placement it returns the Jacobian of.
+        along the frame's support and updates the placement it returns the Jacobian of.
         The arrays returned are the caller's (copies, not views into pinocchio's data).
         """
-        arm = self.arms[i]
+        fid = self._frames[i]
         if self._direct[i]:
             qp = q_i
         else:
             qp = self._qp[i]
-            qp[arm.perm] = q_i
-        jac = pin.computeFrameJacobian(arm.model, arm.data, qp, arm.tip_id, self._lwa)
+            qp[self.arms[i].perm] = q_i
+        data = self._datas[i]
+        jac = pin.computeFrameJacobian(self._models[i], data, qp, fid, self._lwa)
         if not self._direct[i]:
-            jac = jac[:, arm.perm]
-        m = arm.data.oMf[arm.tip_id]
-        p, r = m.translation.copy(), m.rotation.copy()
-        g_p, g_r = self.offsets[i]
-        if self._shifted[i]:
-            arm_vec = r @ g_p
-            jac[:3] -= skew(arm_vec) @ jac[3:]
-            p += arm_vec
-        if self._turned[i]:
-            r = r @ g_r
-        return p, r, jac
+            jac = jac[:, self.arms[i].perm]
+        m = data.oMf[fid]
+        return m.translation.copy(), m.rotation.copy(), jac
 
     def state(self, q: np.ndarray) -> CooperativeState:
-        """Hands, relative and absolute pose and their Jacobians at ``q`` (n1 + n2,) rad.
+        """Hands, relative and absolute pose (and their Jacobians, on use) at ``q`` (n1 + n2,) rad.
 
         The same quantities as :func:`relative_pose`, :func:`absolute_pose`,
-        :func:`relative_jacobian` and :func:`absolute_jacobian`, computed together with
-        fewer small-matrix operations (the controller runs this every period).
+        :func:`relative_jacobian` and :func:`absolute_jacobian`, with fewer small-matrix
+        operations (the controller runs this every period; ``.dot`` rather than ``@``:
+        numpy's matmul ufunc costs 2.5 times the method on 3 x 3).
         """
         q = np.asarray(q, dtype=float)
         q1, q2 = self.split(q)
         p1, r1, j1 = self.hand(0, q1)
         p2, r2, j2 = self.hand(1, q2)
-        n1 = self.n1
-        # k = [J1, -J2] with the lever term of hand 2's rotation: R2^T k is the relative Jacobian.
-        k = self._k
-        k[:, :n1] = j1
-        np.negative(j2, out=k[:, n1:])
-        d = p1 - p2
-        x, y, z = d.tolist()
-        k[:3, n1:] += np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ j2[3:]
         r2t = r2.T
-        j_r = np.empty((6, self.n))
-        np.matmul(r2t, k[:3], out=j_r[:3])
-        np.matmul(r2t, k[3:], out=j_r[3:])
-        r_r = r2t @ r1
+        r_r = r2t.dot(r1)
         phi = pin.log3(r_r)
-        if phi @ phi > MAX_RELATIVE_ANGLE * MAX_RELATIVE_ANGLE:
+        if phi.dot(phi) > MAX_RELATIVE_ANGLE * MAX_RELATIVE_ANGLE:
             _check_relative_angle(phi)
         half = 0.5 * phi
-        r_a = r2 @ pin.exp3(half)
-        b = (0.5 * r_a) @ (pin.Jexp3(half) @ (pin.Jlog3(r_r) @ r1.T))
-        j_a = np.empty((6, self.n))
-        np.multiply(0.5, j1[:3], out=j_a[:3, :n1])
-        np.multiply(0.5, j2[:3], out=j_a[:3, n1:])
-        np.matmul(b, k[3:], out=j_a[3:])
-        j_a[3:, n1:] += j2[3:]
-        return CooperativeState(p1, r1, p2, r2, r2t @ d, r_r, 0.5 * (p1 + p2), r_a, j_r, j_a)
+        r_a = r2.dot(pin.exp3(half))
+        # B of absolute_rotation_map: omega_a = omega_2 + B (omega_1 - omega_2).
+        b = r_a.dot(pin.Jexp3(half).dot(pin.Jlog3(r_r).dot(r1.T)))
+        b *= 0.5
+        return CooperativeState(p1, r1, j1, p2, r2, j2, r2t.dot(p1 - p2), r_r, 0.5 * (p1 + p2),
+                                r_a, b)
+
+    def task_rows(self, st: CooperativeState, angular: np.ndarray, linear: bool = True
+                  ) -> np.ndarray:
+        """Stacked Jacobian ``[J_r; J_a,v; K J_a,ω]`` (6 + 3 + k, n) at state ``st``.
+
+        Rows: the relative twist (6, as :attr:`CooperativeState.j_r`), the absolute
+        linear velocity (3, left out when ``linear`` is False) and ``K ω_a`` for the
+        given (k, 3) ``angular`` rows ``K`` (for example ``up`` for the yaw rate, or
+        tilt rows). All of it is one product ``T · blockdiag(J_1, J_2)`` of the hands'
+        Jacobians with a (6 + 3 + k, 12) matrix of eq. 5a-5b's coefficients:
+
+        * relative: ``R_2ᵀ [I, 0, −I, [d]×]`` and ``R_2ᵀ [0, I, 0, −I]`` (``d = p_1 − p_2``),
+        * absolute linear: ``[½ I, 0, ½ I, 0]``,
+        * angular: ``K [0, B, 0, I − B]``,
+
+        on columns ``(v_1, ω_1, v_2, ω_2)``.
+        """
+        k = angular.shape[0]
+        rows = 6 + (3 if linear else 0) + k
+        key = rows if linear else -rows
+        t = self._t.get(key)
+        if t is None:
+            t = self._t[key] = np.zeros((rows, 12))
+            if linear:
+                t[6:9, 0:3] = t[6:9, 6:9] = 0.5 * np.eye(3)
+        r2t = st.r2.T
+        t[0:3, 0:3] = r2t
+        t[3:6, 3:6] = r2t
+        np.negative(r2t, out=t[0:3, 6:9])
+        t[3:6, 9:12] = t[0:3, 6:9]
+        t[0:3, 9:12] = r2t.dot(skew(st.p1 - st.p2))
+        kb = angular.dot(st.b)
+        a = rows - k
+        t[a:, 3:6] = kb
+        np.subtract(angular, kb, out=t[a:, 9:12])
+        blocks = self._blocks
+        n1 = self.n1
+        blocks[0:6, :n1] = st.j1
+        blocks[6:12, n1:] = st.j2
+        return t.dot(blocks)

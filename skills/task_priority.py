@@ -35,6 +35,7 @@ the lower tasks better when they couple with the higher ones.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -118,13 +119,22 @@ class TaskPriority:
         Number of joints.
     damping : Damping
     scheme : {"recursive", "projected"}
+    shortcut : bool
+        False solves level by level always (for comparisons; see :meth:`solve_stacked`).
 
     After :meth:`solve`, ``sigma_min`` holds the smallest singular value of each
-    level's (projected) Jacobian (nan for an inactive level) and ``rank`` its rank.
+    level's (projected) Jacobian (nan for an inactive level), ``rank`` its rank and
+    ``stacked`` the number of leading levels solved through the shortcut.
+
+    Speed. A control step is a few hundred small-matrix operations, each costing
+    its Python call more than its arithmetic, so the recursive scheme first tries
+    one that needs a dozen (:meth:`solve_stacked`): when no level needs damping,
+    the hierarchy's solution is the minimum-norm solution of the stacked tasks.
     """
 
     def __init__(self, n: int, damping: Damping = Damping(),
-                 scheme: Literal["recursive", "projected"] = "recursive") -> None:
+                 scheme: Literal["recursive", "projected"] = "recursive",
+                 shortcut: bool = True) -> None:
         if n < 1:
             raise ValueError(f"n: expected >= 1 joints, got {n}")
         if scheme not in ("recursive", "projected"):
@@ -132,13 +142,38 @@ class TaskPriority:
         self.n = n
         self.damping = damping
         self.scheme = scheme
-        self._p = np.eye(n)
+        self.shortcut = shortcut
         self._eye = np.eye(n)
-        # Eigen's self-adjoint solver through eigenpy (pinocchio's binding): about 8 us for
-        # 6 x 6 here, against about 50 us for numpy.linalg.eigh's wrapper.
+        # Eigen's solvers through eigenpy (pinocchio's binding): about 4 us for a 6 x 6
+        # eigen-decomposition here, against about 18 us for numpy.linalg.eigh's wrapper.
         self._eig = eigenpy.SelfAdjointEigenSolver(np.eye(1))
-        self.sigma_min: list[float] = []
+        self._eig_projected = eigenpy.SelfAdjointEigenSolver(np.eye(1))
+        self._llt = eigenpy.LLT(np.eye(1))
+        self._check = eigenpy.LLT(np.eye(1))
+        self._masks: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._sizes: tuple[int, ...] = ()
+        self._l: np.ndarray | None = None  # Cholesky factor of the last stacked solve
+        self.stacked = 0  # leading levels the last solve took through the shortcut
+        self._sigma: list[float] = []
         self.rank: list[int] = []
+
+    @property
+    def sigma_min(self) -> list[float]:
+        """Smallest singular value of each level's projected Jacobian in the last solve."""
+        if self._l is not None:  # levels solved stacked: from their Cholesky blocks
+            head = []
+            i = 0
+            for m in self._sizes[:self.stacked]:
+                if m == 0:
+                    head.append(float("nan"))
+                    continue
+                block = self._l[i:i + m, i:i + m]
+                self._eig.compute(block.dot(block.T))
+                head.append(math.sqrt(max(self._eig.eigenvalues().item(0), 0.0)))
+                i += m
+            self._sigma = head + self._sigma
+            self._l = None
+        return self._sigma
 
     def solve(self, tasks: Sequence[Task]) -> np.ndarray:
         """Joint velocities (n,) for ``tasks`` in priority order (highest first).
@@ -147,57 +182,173 @@ class TaskPriority:
         rad/s against m/rad and rad/rad), or None when a set-based task is inactive.
         """
         n = self.n
-        damping = self.damping
-        tol2 = damping.rank_tol * damping.rank_tol
-        eig = self._eig
-        qdot = np.zeros(n)
-        p = self._p
-        fresh = True  # no level yet: P is the identity, so J P = J
-        self.sigma_min = []
-        self.rank = []
-        active = [i for i, t in enumerate(tasks) if t is not None]
-        last = active[-1] if active else -1
+        sizes = []
+        jacs = []
+        rates = []
         for i, task in enumerate(tasks):
             if task is None:
-                self.sigma_min.append(float("nan"))
-                self.rank.append(0)
+                sizes.append(0)
                 continue
             jac, xdot = task
             if jac.ndim != 2 or jac.shape[1] != n or xdot.shape != (jac.shape[0],):
                 raise ValueError(f"tasks[{i}]: expected J (m, {n}) and xdot (m,), got "
                                  f"{jac.shape} and {xdot.shape}")
-            m = jac if fresh else jac @ p
-            eig.compute(m @ m.T)
-            w = np.maximum(eig.eigenvalues(), 0.0)
-            u = eig.eigenvectors()
-            keep = w > tol2
-            w0 = float(w[0])
-            self.sigma_min.append(float(np.sqrt(w0)))
-            self.rank.append(int(np.count_nonzero(keep)))
-            # V = M^T U: its columns are sigma_j times the orthonormal row-space basis of M.
-            v = m.T @ u
-            lam2 = damping.lambda_sq(w0)
-            inv = np.divide(1.0, w + lam2, out=np.zeros_like(w), where=keep)
-            if self.scheme == "recursive":
-                qdot += v @ (inv * (u.T @ (xdot - jac @ qdot)))
-            elif fresh:
-                qdot += v @ (inv * (u.T @ xdot))
-            else:
-                eig.compute(jac @ jac.T)
-                wj = np.maximum(eig.eigenvalues(), 0.0)
-                uj = eig.eigenvectors()
-                invj = np.divide(1.0, wj + damping.lambda_sq(float(wj[0])),
-                                 out=np.zeros_like(wj), where=wj > tol2)
-                qdot += p @ (jac.T @ (uj @ (invj * (uj.T @ xdot))))
-            if i != last:
-                # P_k = P_{k-1} - Z Z^T with Z = V / sigma (dropped directions weigh 0).
-                iw = np.divide(1.0, w, out=np.zeros_like(w), where=keep)
-                if fresh:
-                    np.subtract(self._eye, (v * iw) @ v.T, out=p)
-                else:
-                    p -= (v * iw) @ v.T
-                fresh = False
+            sizes.append(jac.shape[0])
+            jacs.append(jac)
+            rates.append(xdot)
+        if not jacs:
+            self._sizes, self._l, self._sigma = tuple(sizes), None, [float("nan")] * len(sizes)
+            self.rank = [0] * len(sizes)
+            return np.zeros(n)
+        return self.solve_stacked(np.concatenate(jacs), np.concatenate(rates), tuple(sizes))
+
+    def solve_stacked(self, jac: np.ndarray, xdot: np.ndarray,
+                      sizes: tuple[int, ...]) -> np.ndarray:
+        """:meth:`solve` for the tasks stacked: ``jac`` (m, n), ``xdot`` (m,), and the number
+        of rows of each level in priority order (0 for an inactive level), summing to m.
+
+        The shortcut. Stack the active levels' Jacobians as ``A`` (m, n) and write
+        ``A Aᵀ = L Lᵀ`` (Cholesky). With ``A = L Q`` (``Q = L⁻¹ A``, orthonormal rows),
+        the projected Jacobian of level k is ``J_k P_{k−1} = L_kk Q_k``, so its
+        singular values are those of the diagonal block ``L_kk``. When every
+        ``σ(L_kk) > ε`` (one more Cholesky, of ``blockdiag(L_kk L_kkᵀ) − ε² I``,
+        succeeds), no level is damped or rank-deficient, each level is solved
+        exactly in the nullspace of those above, and the recursive scheme's result
+        is then the one velocity in the row space of ``A`` that meets every task:
+        ``q̇ = Aᵀ (A Aᵀ)⁻¹ ẋ``, equal to the level-by-level solution up to round-off.
+        When that fails, the same is tried without the last active level (a
+        joint-limit row in conflict with the motion, typically), which is then solved
+        on its own with the projector ``P = I − Aᵀ (A Aᵀ)⁻¹ A`` of those above; when
+        that fails too, and for the projected scheme, level by level.
+        """
+        n = self.n
+        m = jac.shape[0]
+        if sum(sizes) != m or jac.shape[1:] != (n,) or xdot.shape != (m,):
+            raise ValueError(f"solve_stacked: expected jac (m, {n}), xdot (m,) and sizes summing "
+                             f"to m, got {jac.shape}, {xdot.shape} and {sizes}")
+        self._sizes = sizes
+        self._l = None
+        self._sigma = []
+        self.rank = []
+        if self.shortcut and self.scheme == "recursive":
+            head = len(sizes)
+            while head and sizes[head - 1] == 0:
+                head -= 1
+            for attempt in range(2):
+                rows = sum(sizes[:head])
+                if 0 < rows <= n and self._exact(jac[:rows], sizes[:head]):
+                    self.stacked = head
+                    self.rank = list(sizes[:head])
+                    a = jac[:rows]
+                    y = self._llt.solve(xdot[:rows])
+                    qdot = a.T.dot(y if y.ndim == 1 else y.reshape(rows))  # eigenpy: 1 -> (1, 1)
+                    if rows == m:  # only inactive levels after the stack
+                        self._sigma = [float("nan")] * (len(sizes) - head)
+                        self.rank += [0] * (len(sizes) - head)
+                        return qdot
+                    p = self._eye - a.T.dot(self._llt.solve(a))
+                    return self._levels(jac[rows:], xdot[rows:], sizes[head:], qdot, p)
+                if attempt == 0:  # once more without the last active level
+                    head -= 1
+                    while head and sizes[head - 1] == 0:
+                        head -= 1
+        self.stacked = 0
+        return self._levels(jac, xdot, sizes, np.zeros(n), None)
+
+    def _exact(self, a: np.ndarray, sizes: tuple[int, ...]) -> bool:
+        """Whether every level of the stack ``a`` (m, n) has σ_min > ε (see
+        :meth:`solve_stacked`); leaves the Cholesky factor of ``a aᵀ`` in ``self._llt``."""
+        llt = self._llt
+        llt.compute(a.dot(a.T))
+        if llt.info() != _SUCCESS:
+            return False
+        chol = llt.matrixL()
+        masks = self._masks.get(sizes)
+        if masks is None:
+            masks = self._masks[sizes] = (_block_mask(sizes), self.damping.epsilon ** 2
+                                          * np.eye(a.shape[0]))
+        lb = chol * masks[0]
+        g = lb.dot(lb.T)
+        g -= masks[1]
+        self._check.compute(g)
+        if self._check.info() != _SUCCESS:
+            return False
+        self._l = chol
+        return True
+
+    def _levels(self, jac: np.ndarray, xdot: np.ndarray, sizes: tuple[int, ...],
+                qdot: np.ndarray, p: np.ndarray | None) -> np.ndarray:
+        """The levels of ``sizes`` one by one, after those that gave ``qdot`` and ``p``."""
+        last = max((k for k, size in enumerate(sizes) if size), default=-1)
+        i = 0
+        for k, size in enumerate(sizes):
+            if size == 0:
+                self._sigma.append(float("nan"))
+                self.rank.append(0)
+                continue
+            p = self._level(jac[i:i + size], xdot[i:i + size], qdot, p, k != last)
+            i += size
         return qdot
+
+    def _level(self, jac: np.ndarray, xdot: np.ndarray, qdot: np.ndarray,
+               p: np.ndarray | None, update: bool) -> np.ndarray | None:
+        """Add one level's velocity to ``qdot`` (n,) in place, given the projector ``p``
+        (n, n) of the levels above (None: the identity); the projector after it.
+
+        ``.dot`` rather than ``@`` throughout: for these small matrices numpy's matmul
+        ufunc costs about 2.5 times the ndarray method (3.0 against 1.2 us here).
+        """
+        damping = self.damping
+        tol2 = damping.rank_tol * damping.rank_tol
+        eig = self._eig
+        m = jac if p is None else jac.dot(p)
+        eig.compute(m.dot(m.T))
+        w = eig.eigenvalues()
+        u = eig.eigenvectors()
+        w0 = w.item(0)  # ascending: the smallest
+        self._sigma.append(math.sqrt(w0) if w0 > 0.0 else 0.0)
+        # V = M^T U: its columns are sigma_j times the orthonormal row-space basis of M.
+        v = m.T.dot(u)
+        lam2 = damping.lambda_sq(w0)
+        keep = w > tol2
+        self.rank.append(int(np.count_nonzero(keep)))
+        inv = np.divide(1.0, w + lam2, out=np.zeros_like(w), where=keep)
+        if self.scheme == "recursive":
+            r = xdot if p is None else xdot - jac.dot(qdot)
+            qdot += v.dot(inv * u.T.dot(r))
+        elif p is None:
+            qdot += v.dot(inv * u.T.dot(xdot))
+        else:
+            # Its own solver: w and u above are views into self._eig's buffers.
+            eig2 = self._eig_projected
+            eig2.compute(jac.dot(jac.T))
+            wj = np.maximum(eig2.eigenvalues(), 0.0)
+            uj = eig2.eigenvectors()
+            invj = np.divide(1.0, wj + damping.lambda_sq(float(wj[0])),
+                             out=np.zeros_like(wj), where=wj > tol2)
+            qdot += p.dot(jac.T.dot(uj.dot(invj * uj.T.dot(xdot))))
+        if not update:
+            return p
+        # P_k = P_{k-1} - Z Z^T with Z = V / sigma (dropped directions weigh 0).
+        iw = np.divide(1.0, w, out=np.zeros_like(w), where=keep)
+        if p is None:
+            return self._eye - (v * iw).dot(v.T)
+        p -= (v * iw).dot(v.T)
+        return p
+
+
+_SUCCESS = eigenpy.ComputationInfo.Success
+
+
+def _block_mask(sizes: tuple[int, ...]) -> np.ndarray:
+    """(m, m): ones on the diagonal blocks of the levels' sizes, zeros elsewhere."""
+    m = sum(sizes)
+    out = np.zeros((m, m))
+    i = 0
+    for size in sizes:
+        out[i:i + size, i:i + size] = 1.0
+        i += size
+    return out
 
 
 def joint_limit_task(
@@ -243,7 +394,7 @@ def scale_to_limits(qdot: np.ndarray, limits: np.ndarray) -> tuple[np.ndarray, f
     A common factor keeps the direction, so every task velocity is scaled alike and
     the priorities hold (a per-joint clip would not).
     """
-    peak = float(np.max(np.abs(qdot) / limits))
+    peak = max((abs(qdot) / limits).tolist())  # a list's max: ndarray.max costs 3 us here
     if peak <= 1.0:
         return qdot, 1.0
     return qdot / peak, 1.0 / peak

@@ -143,3 +143,30 @@ def test_scale_to_limits_keeps_direction():
     assert f == 0.5
     qd, f = scale_to_limits(np.array([0.2, -0.5]), np.array([1.0, 1.0]))
     assert f == 1.0
+
+
+@pytest.mark.parametrize("which", [0, 1], ids=["dual_panda", "dual_iiwa"])
+def test_stacked_shortcut_gives_the_level_by_level_solution(duals, which):
+    """solve_stacked's Cholesky shortcut (all levels, or all but the last, then that one
+    on its own) against the levels solved one by one: same velocities, singular values
+    and ranks, on random postures where each of the three ways is taken."""
+    dual = duals[which]
+    rng = np.random.default_rng(40 + which)
+    fast = TaskPriority(dual.n)
+    slow = TaskPriority(dual.n, shortcut=False)
+    ways = {"all": 0, "all but the last": 0, "none": 0}
+    for _ in range(30):
+        q = rng.uniform(dual.lower, dual.upper)
+        tasks = _random_tasks(dual, q, rng)
+        for k in range(1, len(tasks) + 1):
+            got, want = fast.solve(tasks[:k]), slow.solve(tasks[:k])
+            np.testing.assert_allclose(got, want, atol=1e-9 * max(1.0, np.linalg.norm(want)),
+                                       rtol=0.0)
+            for a, b in zip(fast.sigma_min, slow.sigma_min, strict=True):
+                # below rank_tol (1e-7) a direction is dropped: round-off, in both
+                assert (a != a and b != b) or a == pytest.approx(b, rel=1e-7, abs=1e-7)
+            assert fast.rank == slow.rank
+            assert slow.stacked == 0
+            ways["all" if fast.stacked == k else "none" if fast.stacked == 0
+                 else "all but the last"] += 1
+    assert min(ways.values()) > 0, ways
