@@ -45,7 +45,6 @@ from forethought.skills.deflection import Deflector
 from forethought.skills.dual_task import (
     CooperativeState,
     DualArm,
-    skew,
     tilt_basis,
 )
 from forethought.skills.motion import cartesian_minimum_jerk, minimum_jerk_shape
@@ -201,7 +200,8 @@ class CooperativeController:
         self._hi = dual.upper - self._margin
         self._velocity_limits = s.velocity_fraction * dual.velocity_limits
         self._top_gain = max(s.relative_gain, s.absolute_gain, s.tilt_gain, s.joint_limit_gain)
-        # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6), the
+        # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6, in
+        # world axes), the
         # absolute linear velocity (3), the absolute angular rows (up for "position_yaw",
         # all three for "pose", none for "position") and the two tilt rows, filled per step.
         ang = {"pose": np.eye(3), "position_yaw": s.world_up[None, :],
@@ -222,7 +222,7 @@ class CooperativeController:
         self._gains = gains
         self._relative: tuple[np.ndarray, np.ndarray] | None = None
         self._tilt_basis = tilt_basis(s.world_up)
-        self._neg_tilt_basis = -self._tilt_basis
+        self._tilt_floats = (*self._tilt_basis.tolist(), s.world_up.tolist())
         self._tilt_on_sq = float(np.sin(s.tilt_on)) ** 2
         self._cos_on, self._cos_off = math.cos(s.tilt_on), math.cos(s.tilt_off)
         self._rate = np.full(dual.n, s.joint_limit_rate)
@@ -296,18 +296,25 @@ class CooperativeController:
         # 3. tilt of the object's up axis: a set (cone) with hysteresis (angle > tilt_on,
         # as cos(angle) < cos(tilt_on)). Its rows -E [l_z]x J_w (tilt_jacobian) are the
         # last two angular rows of the stack.
-        lz = st.r_a.dot(s.object_axis)
-        y = self._tilt_basis.dot(lz)
-        cos_tilt = float(lz.dot(s.world_up))
+        # In Python floats: a handful of products on 3-vectors cost less than the numpy calls.
+        lx, ly, lz = st.r_a.dot(s.object_axis).tolist()
+        (a1, a2, a3), (b1, b2, b3), (u1, u2, u3) = self._tilt_floats
+        y = np.array((a1 * lx + a2 * ly + a3 * lz, b1 * lx + b2 * ly + b3 * lz))
+        cos_tilt = u1 * lx + u2 * ly + u3 * lz
         self.tilt_active = cos_tilt < (self._cos_off if self.tilt_active else self._cos_on)
         angular = self._angular
-        angular[-2:] = self._neg_tilt_basis.dot(skew(lz))
+        # rows -e_i^T [l_z]x = (l_z x e_i)^T
+        angular[-2:] = ((ly * a3 - lz * a2, lz * a1 - lx * a3, lx * a2 - ly * a1),
+                        (ly * b3 - lz * b2, lz * b1 - lx * b3, lx * b2 - ly * b1))
         jac = self.dual.task_rows(st, angular)
         # Task velocities (see __init__): 1. the relative pose held at its start (seed 004
         # eq. 6b); 2. the absolute pose's feed-forward and error; 3. the tilt.
+        # Level 1's rows are in world axes (task_rows), so is its error: R_2 (p_r0 - p_r) =
+        # R_2 p_r0 - d and R_2 log(R_r0 R_r^T) = log(R_2 R_r0 R_1^T).
         p_r0, r_r0 = self._relative
+        r2 = st.r2
         xdot = self._gains.dot(np.concatenate((
-            p_r0 - st.p_r, pin.log3(r_r0.dot(st.r_r.T)), p_n - st.p_a,
+            r2.dot(p_r0) - (st.p1 - st.p2), pin.log3(r2.dot(r_r0).dot(st.r1.T)), p_n - st.p_a,
             pin.log3(ref.r.dot(st.r_a.T)), y, v_n, ref.w)))
         top = 6 + self._n_abs  # rows of levels 1 and 2
         # 4. joint limits: rows only for joints in the band near a limit

@@ -347,8 +347,8 @@ class DualArm:
                 pin.FrameType.OP_FRAME), False)))
             self._models.append(model)
             self._datas.append(model.createData())
-        # task_rows: T (rows, 12) maps the two hand twists (v1, w1, v2, w2) to the rows;
-        # blockdiag(J1, J2) (12, n) takes the hands' Jacobians.
+        # task_rows: T (rows, 12) maps the two hand twists (v1, w1, v2, w2) to the rows
+        # (one per number of angular rows); blockdiag(J1, J2) (12, n) holds the Jacobians.
         self._blocks = np.zeros((12, self.n))
         self._t: dict[int, np.ndarray] = {}
         self.offsets: tuple[Offset, Offset] = ((np.zeros(3), np.eye(3)),
@@ -409,9 +409,20 @@ class DualArm:
         numpy's matmul ufunc costs 2.5 times the method on 3 x 3).
         """
         q = np.asarray(q, dtype=float)
-        q1, q2 = self.split(q)
-        p1, r1, j1 = self.hand(0, q1)
-        p2, r2, j2 = self.hand(1, q2)
+        if q.shape != (self.n,):
+            self.split(q)  # the shape error
+        n1 = self.n1
+        if self._direct[0] and self._direct[1]:  # hand() twice, without its calls
+            lwa, (m1, m2), (d1, d2), (f1, f2) = self._lwa, self._models, self._datas, self._frames
+            j1 = pin.computeFrameJacobian(m1, d1, q[:n1], f1, lwa)
+            j2 = pin.computeFrameJacobian(m2, d2, q[n1:], f2, lwa)
+            # One copy of each placement (homogeneous: a new 4 x 4) instead of two attribute
+            # views and two copies; the positions are views into it, the rotations contiguous.
+            h1, h2 = d1.oMf[f1].homogeneous, d2.oMf[f2].homogeneous
+            p1, r1, p2, r2 = h1[:3, 3], h1[:3, :3].copy(), h2[:3, 3], h2[:3, :3].copy()
+        else:
+            p1, r1, j1 = self.hand(0, q[:n1])
+            p2, r2, j2 = self.hand(1, q[n1:])
         r2t = r2.T
         r_r = r2t.dot(r1)
         phi = pin.log3(r_r)
@@ -425,40 +436,35 @@ class DualArm:
         return CooperativeState(p1, r1, j1, p2, r2, j2, r2t.dot(p1 - p2), r_r, 0.5 * (p1 + p2),
                                 r_a, b)
 
-    def task_rows(self, st: CooperativeState, angular: np.ndarray, linear: bool = True
-                  ) -> np.ndarray:
-        """Stacked Jacobian ``[J_r; J_a,v; K J_a,ω]`` (6 + 3 + k, n) at state ``st``.
+    def task_rows(self, st: CooperativeState, angular: np.ndarray) -> np.ndarray:
+        """Stacked Jacobian ``[R̄_2 J_r; J_a,v; K J_a,ω]`` (9 + k, n) at state ``st``.
 
-        Rows: the relative twist (6, as :attr:`CooperativeState.j_r`), the absolute
-        linear velocity (3, left out when ``linear`` is False) and ``K ω_a`` for the
-        given (k, 3) ``angular`` rows ``K`` (for example ``up`` for the yaw rate, or
+        Rows: the relative twist in *world* axes (6: :attr:`CooperativeState.j_r`
+        turned by ``R̄_2 = blockdiag(R_2, R_2)``; a task-priority level is unchanged by an
+        orthonormal change of its rows' basis, and in world axes its coefficients are
+        constant but for the lever), the absolute linear velocity (3) and ``K ω_a`` for
+        the given (k, 3) ``angular`` rows ``K`` (for example ``up`` for the yaw rate, or
         tilt rows). All of it is one product ``T · blockdiag(J_1, J_2)`` of the hands'
-        Jacobians with a (6 + 3 + k, 12) matrix of eq. 5a-5b's coefficients:
+        Jacobians with a (9 + k, 12) matrix of eq. 5a-5b's coefficients on the columns
+        ``(v_1, ω_1, v_2, ω_2)``:
 
-        * relative: ``R_2ᵀ [I, 0, −I, [d]×]`` and ``R_2ᵀ [0, I, 0, −I]`` (``d = p_1 − p_2``),
+        * relative: ``[I, 0, −I, [d]×]`` and ``[0, I, 0, −I]`` (``d = p_1 − p_2``),
         * absolute linear: ``[½ I, 0, ½ I, 0]``,
-        * angular: ``K [0, B, 0, I − B]``,
-
-        on columns ``(v_1, ω_1, v_2, ω_2)``.
+        * angular: ``K [0, B, 0, I − B]``.
         """
         k = angular.shape[0]
-        rows = 6 + (3 if linear else 0) + k
-        key = rows if linear else -rows
-        t = self._t.get(key)
+        t = self._t.get(k)
         if t is None:
-            t = self._t[key] = np.zeros((rows, 12))
-            if linear:
-                t[6:9, 0:3] = t[6:9, 6:9] = 0.5 * np.eye(3)
-        r2t = st.r2.T
-        t[0:3, 0:3] = r2t
-        t[3:6, 3:6] = r2t
-        np.negative(r2t, out=t[0:3, 6:9])
-        t[3:6, 9:12] = t[0:3, 6:9]
-        t[0:3, 9:12] = r2t.dot(skew(st.p1 - st.p2))
+            t = self._t[k] = np.zeros((9 + k, 12))
+            eye = np.eye(3)
+            t[0:3, 0:3] = t[3:6, 3:6] = eye
+            t[0:3, 6:9] = t[3:6, 9:12] = -eye
+            t[6:9, 0:3] = t[6:9, 6:9] = 0.5 * eye
+        x, y, z = (st.p1 - st.p2).tolist()
+        t[0:3, 9:12] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
         kb = angular.dot(st.b)
-        a = rows - k
-        t[a:, 3:6] = kb
-        np.subtract(angular, kb, out=t[a:, 9:12])
+        t[9:, 3:6] = kb
+        np.subtract(angular, kb, out=t[9:, 9:12])
         blocks = self._blocks
         n1 = self.n1
         blocks[0:6, :n1] = st.j1

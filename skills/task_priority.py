@@ -152,7 +152,8 @@ class TaskPriority:
         self._check = eigenpy.LLT(np.eye(1))
         self._masks: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
         self._sizes: tuple[int, ...] = ()
-        self._l: np.ndarray | None = None  # Cholesky factor of the last stacked solve
+        self._llt_sigma = eigenpy.LLT(np.eye(1))
+        self._gram: np.ndarray | None = None  # A A^T of the levels solved stacked
         self.stacked = 0  # leading levels the last solve took through the shortcut
         self._sigma: list[float] = []
         self.rank: list[int] = []
@@ -160,19 +161,21 @@ class TaskPriority:
     @property
     def sigma_min(self) -> list[float]:
         """Smallest singular value of each level's projected Jacobian in the last solve."""
-        if self._l is not None:  # levels solved stacked: from their Cholesky blocks
+        if self._gram is not None:  # levels solved stacked: from their Cholesky blocks
+            self._llt_sigma.compute(self._gram)
+            chol = self._llt_sigma.matrixL()
             head = []
             i = 0
             for m in self._sizes[:self.stacked]:
                 if m == 0:
                     head.append(float("nan"))
                     continue
-                block = self._l[i:i + m, i:i + m]
+                block = chol[i:i + m, i:i + m]
                 self._eig.compute(block.dot(block.T))
                 head.append(math.sqrt(max(self._eig.eigenvalues().item(0), 0.0)))
                 i += m
             self._sigma = head + self._sigma
-            self._l = None
+            self._gram = None
         return self._sigma
 
     def solve(self, tasks: Sequence[Task]) -> np.ndarray:
@@ -197,7 +200,7 @@ class TaskPriority:
             jacs.append(jac)
             rates.append(xdot)
         if not jacs:
-            self._sizes, self._l, self._sigma = tuple(sizes), None, [float("nan")] * len(sizes)
+            self._sizes, self._gram, self._sigma = tuple(sizes), None, [float("nan")] * len(sizes)
             self.rank = [0] * len(sizes)
             return np.zeros(n)
         return self.solve_stacked(np.concatenate(jacs), np.concatenate(rates), tuple(sizes))
@@ -227,7 +230,7 @@ class TaskPriority:
             raise ValueError(f"solve_stacked: expected jac (m, {n}), xdot (m,) and sizes summing "
                              f"to m, got {jac.shape}, {xdot.shape} and {sizes}")
         self._sizes = sizes
-        self._l = None
+        self._gram = None
         self._sigma = []
         self.rank = []
         if self.shortcut and self.scheme == "recursive":
@@ -257,23 +260,36 @@ class TaskPriority:
 
     def _exact(self, a: np.ndarray, sizes: tuple[int, ...]) -> bool:
         """Whether every level of the stack ``a`` (m, n) has σ_min > ε (see
-        :meth:`solve_stacked`); leaves the Cholesky factor of ``a aᵀ`` in ``self._llt``."""
-        llt = self._llt
-        llt.compute(a.dot(a.T))
-        if llt.info() != _SUCCESS:
-            return False
-        chol = llt.matrixL()
+        :meth:`solve_stacked`); leaves the Cholesky factor of ``a aᵀ`` in ``self._llt``.
+
+        First a sufficient test that needs no factor: a Cholesky of ``a aᵀ − ε² I``.
+        Its block-k Schur complement is ``S_k(ε) = G_kk − ε² I − G_k< (G_<< − ε² I)⁻¹
+        G_<k ⪯ S_k − ε² I`` (``(G_<< − ε² I)⁻¹ ⪰ G_<<⁻¹``), where ``S_k = L_kk L_kkᵀ``; so if
+        it succeeds, every ``S_k ≻ ε² I``. If not, the exact test on the blocks ``L_kk``.
+        """
+        m = a.shape[0]
         masks = self._masks.get(sizes)
         if masks is None:
             masks = self._masks[sizes] = (_block_mask(sizes), self.damping.epsilon ** 2
-                                          * np.eye(a.shape[0]))
+                                          * np.eye(m))
+        g = a.dot(a.T)
+        llt, check = self._llt, self._check
+        check.compute(g - masks[1])
+        if check.info() == _SUCCESS:
+            llt.compute(g)  # positive definite: g - eps^2 I is
+            self._gram = g
+            return True
+        llt.compute(g)
+        if llt.info() != _SUCCESS:
+            return False
+        chol = llt.matrixL()
         lb = chol * masks[0]
         g = lb.dot(lb.T)
         g -= masks[1]
-        self._check.compute(g)
-        if self._check.info() != _SUCCESS:
+        check.compute(g)
+        if check.info() != _SUCCESS:
             return False
-        self._l = chol
+        self._gram = chol.dot(chol.T)
         return True
 
     def _levels(self, jac: np.ndarray, xdot: np.ndarray, sizes: tuple[int, ...],

@@ -214,3 +214,26 @@ def test_state_checks_q_shape(robots):
     robot, a1, a2 = robots[0]
     with pytest.raises(ValueError, match=r"q: expected shape \(14,\)"):
         _dual(robot, a1, a2).state(np.zeros(7))
+
+
+@pytest.mark.parametrize("which", [0, 1], ids=["dual_panda", "dual_iiwa"])
+def test_task_rows_are_the_cooperative_jacobians_stacked(robots, which):
+    """DualArm.task_rows (the controller's one product) against j_r and j_a (checked by
+    finite differences above): relative rows turned into world axes, absolute linear rows,
+    and K times the absolute angular rows."""
+    robot, a1, a2 = robots[which]
+    rng = np.random.default_rng(21 + which)
+    dual = _dual(robot, a1, a2)
+    for _ in range(4):
+        dual.set_offsets((_random_offset(rng), _random_offset(rng)))
+        st = dual.state(_random_q(dual, rng))
+        if np.linalg.norm(pin.log3(st.r_r)) > 2.8:
+            continue
+        for k in (0, 1, 3):
+            angular = rng.normal(size=(k, 3))
+            rows = dual.task_rows(st, angular)
+            assert rows.shape == (9 + k, dual.n)
+            np.testing.assert_allclose(rows[:3], st.r2 @ st.j_r[:3], atol=1e-12)
+            np.testing.assert_allclose(rows[3:6], st.r2 @ st.j_r[3:], atol=1e-12)
+            np.testing.assert_allclose(rows[6:9], st.j_a[:3], atol=1e-12)
+            np.testing.assert_allclose(rows[9:], angular @ st.j_a[3:], atol=1e-12)
