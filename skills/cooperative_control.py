@@ -134,6 +134,9 @@ class CooperativeSettings:
         limit, which a joint position loop follows with a lag that shows as drift.
     velocity_fraction : float
         The joint velocities are scaled into this fraction of the arms' limits.
+    reach_margin : float, m
+        The deflected goal (with a deflector) is kept so that each arm's wrist stays this
+        far inside its reach (see ``CooperativeController._within_reach``).
     damping : Damping
     scheme : {"recursive", "projected"}
     """
@@ -151,6 +154,7 @@ class CooperativeSettings:
     joint_limits: bool = True
     joint_limit_rate: float = 0.2
     velocity_fraction: float = 1.0
+    reach_margin: float = 0.05
     damping: Damping = field(default_factory=Damping)
     scheme: Literal["recursive", "projected"] = "recursive"
 
@@ -166,6 +170,8 @@ class CooperativeSettings:
         if not 0.0 < self.velocity_fraction <= 1.0:
             raise ValueError(f"velocity_fraction: expected in (0, 1], got "
                              f"{self.velocity_fraction}")
+        if not self.reach_margin >= 0.0:
+            raise ValueError(f"reach_margin: expected >= 0 m, got {self.reach_margin}")
         if not 0.0 <= self.joint_margin < 0.5:
             raise ValueError(f"joint_margin: expected a fraction in [0, 0.5), got "
                              f"{self.joint_margin}")
@@ -200,6 +206,9 @@ class CooperativeController:
         self._hi = dual.upper - self._margin
         self._velocity_limits = s.velocity_fraction * dual.velocity_limits
         self._top_gain = max(s.relative_gain, s.absolute_gain, s.tilt_gain, s.joint_limit_gain)
+        # The reach of each arm, with its elbow outside the joint-limit band (_within_reach).
+        self._reach = tuple(dual.reach_chain(i, (float(self._lo[e]), float(self._hi[e])))
+                            for i, e in enumerate((dual.elbow_index(0), dual.elbow_index(1))))
         # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6, in
         # world axes), the
         # absolute linear velocity (3), the absolute angular rows (up for "position_yaw",
@@ -233,6 +242,7 @@ class CooperativeController:
         self.limit_joints = 0
         self.resolved = False
         self.scale = 1.0
+        self.reach_scale = 1.0
         self.last_state: CooperativeState | None = None
 
     def start(self, q: np.ndarray, p_start: np.ndarray | None = None) -> None:
@@ -261,6 +271,53 @@ class CooperativeController:
             raise RuntimeError("CooperativeController.shift_relative: call start(q) first")
         self._relative = (self._relative[0] + np.asarray(dp, dtype=float), self._relative[1])
 
+    def _within_reach(self, st: CooperativeState, p_n: np.ndarray, goal: np.ndarray
+                      ) -> np.ndarray:
+        """The deflected ``goal`` (3,) m, moved back into the arms' reach (seed 004 has no
+        such bound; without it a deflection along the hands' axis stretches one arm out
+        and folds the other, and the object tilts once the stretched arm has no
+        freedom left for the tilt level).
+
+        The hands move with the object, so at an absolute position ``x`` arm i's wrist
+        is at ``w_i + x − p_a``; its distance from the shoulder ``s_i`` must stay in
+        ``[near_i + m, far_i − m]`` (:func:`skills.dual_task.reach_chain` over the elbow's
+        range outside its joint-limit band; ``m`` = ``reach_margin``): ``x`` in a shell
+        about ``c_i = s_i − w_i + p_a``. Where the nominal ``p_n`` is outside a shell
+        already, that shell is widened to ``p_n``: the bound never moves the nominal.
+        The goal is projected onto the shells' intersection by alternating radial
+        projections; ``reach_scale`` is the deflection kept, ``|x − p_n| / |goal − p_n|``.
+        """
+        if not np.count_nonzero(goal - p_n):
+            self.reach_scale = 1.0
+            return goal
+        pa = st.p_a.tolist()
+        pn = p_n.tolist()
+        shells = []
+        for i, (shoulder, wrist, near, far) in enumerate(self._reach):
+            s = self.dual.joint_position(i, shoulder)
+            w = self.dual.joint_position(i, wrist)
+            c = [s[k] - w[k] + pa[k] for k in range(3)]
+            dn = math.dist(pn, c)
+            shells.append((c, min(near + self.settings.reach_margin, dn),
+                           max(far - self.settings.reach_margin, dn)))
+        x = goal.tolist()
+        for _ in range(8):
+            moved = False
+            for c, inner, outer in shells:
+                r = math.dist(x, c)
+                if r > outer or r < inner:
+                    f = (outer if r > outer else inner) / r
+                    x = [c[k] + (x[k] - c[k]) * f for k in range(3)]
+                    moved = True
+            if not moved:
+                break
+        if x == goal.tolist():
+            self.reach_scale = 1.0
+            return goal
+        out = np.array(x)
+        self.reach_scale = float(np.linalg.norm(out - p_n) / np.linalg.norm(goal - p_n))
+        return out
+
     def _check_period(self, dt: float) -> None:
         top = self._top_gain
         if not 0.0 < top * dt < 1.0:
@@ -288,7 +345,8 @@ class CooperativeController:
         # 2. absolute pose along the (deflected) reference.
         p_n, v_n = ref.p, ref.v
         if self.deflector is not None:
-            goal = self.deflector.goal(st.p_a, p_n, self._nominal_prev, dt)
+            goal = self._within_reach(st, p_n, self.deflector.goal(st.p_a, p_n,
+                                                                   self._nominal_prev, dt))
             self._nominal_prev = p_n
             v_n = (goal - self._goal_prev) / dt
             self._goal_prev = goal

@@ -258,6 +258,42 @@ def _check_relative_angle(phi: np.ndarray) -> None:
             f"the hands grasp offsets onto the object frame (dual_task.grasp_offsets)")
 
 
+def reach_chain(model: pin.Model, tip_id: int, elbow_range: tuple[float, float]
+                ) -> tuple[int, int, float, float]:
+    """Shoulder and wrist joints of the arm carrying frame ``tip_id``, and the range of
+    their distance (m) while the elbow stays in ``elbow_range`` (rad).
+
+    For arms like the Panda and the iiwa: the shoulder is the chain's second joint
+    (the first turns about a vertical axis through its origin), the elbow the fourth,
+    the wrist the one before the last. Joints 1-3 turn the arm rigidly about the
+    shoulder and joint 5 about an axis through the wrist, so the shoulder-wrist
+    distance depends on the elbow angle alone; it is sampled (61 angles, forward
+    kinematics) over ``elbow_range``. Stretched, it is the arm's reach; folded to its
+    limit, the nearest the wrist comes.
+
+    Returns
+    -------
+    shoulder, wrist : int
+        Pinocchio joint ids.
+    near, far : float, m
+        Least and largest shoulder-wrist distance.
+    """
+    chain = list(model.supports[model.frames[tip_id].parentJoint])  # universe first
+    if len(chain) < 6:
+        raise ValueError(f"reach_chain: expected an arm of at least 5 joints, got "
+                         f"{len(chain) - 1} before frame {model.frames[tip_id].name!r}")
+    shoulder, elbow, wrist = chain[2], chain[4], chain[-2]
+    data = model.createData()
+    q = pin.neutral(model)
+    dist = []
+    for angle in np.linspace(elbow_range[0], elbow_range[1], 61):
+        q[model.joints[elbow].idx_q] = angle
+        pin.forwardKinematics(model, data, q)
+        dist.append(float(np.linalg.norm(data.oMi[wrist].translation
+                                         - data.oMi[shoulder].translation)))
+    return shoulder, wrist, min(dist), max(dist)
+
+
 class CooperativeState:
     """The two hands and their cooperative variables at one joint vector (see :class:`DualArm`).
 
@@ -435,6 +471,20 @@ class DualArm:
         b *= 0.5
         return CooperativeState(p1, r1, j1, p2, r2, j2, r2t.dot(p1 - p2), r_r, 0.5 * (p1 + p2),
                                 r_a, b)
+
+    def elbow_index(self, i: int) -> int:
+        """Index in ``q`` (n1 + n2,) of arm ``i``'s elbow (fourth joint, :func:`reach_chain`)."""
+        return 3 if i == 0 else self.n1 + 3
+
+    def reach_chain(self, i: int, elbow_range: tuple[float, float]
+                    ) -> tuple[int, int, float, float]:
+        """:func:`reach_chain` of arm ``i`` (0 or 1)."""
+        return reach_chain(self._models[i], self.arms[i].tip_id, elbow_range)
+
+    def joint_position(self, i: int, joint: int) -> list[float]:
+        """World position (m, as 3 floats) of pinocchio joint ``joint`` of arm ``i`` at the
+        joint angles of the last :meth:`state` or :meth:`hand` (its forward pass)."""
+        return list(self._datas[i].oMi[joint].translation.tolist())
 
     def task_rows(self, st: CooperativeState, angular: np.ndarray) -> np.ndarray:
         """Stacked Jacobian ``[R̄_2 J_r; J_a,v; K J_a,ω]`` (9 + k, n) at state ``st``.

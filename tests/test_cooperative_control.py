@@ -8,6 +8,8 @@ their limits where the motion alone would cross one; the deflection keeps the bo
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -49,7 +51,8 @@ def _run(setup: Setup, ctl: CooperativeController, path: PosePath, dt: float, ex
     st0 = setup.dual.state(q)
     p_r0, r_r0 = st0.p_r.copy(), st0.r_r.copy()
     out: dict[str, float | np.ndarray] = {"drift_t": 0.0, "drift_r": 0.0, "tilt": 0.0,
-                                          "violation": -np.inf, "clearance": np.inf}
+                                          "violation": -np.inf, "clearance": np.inf,
+                                          "reach_scale": 1.0, "reach": -np.inf}
     for i in range(int((path.duration + extra) / dt)):
         q = q + ctl.step(q, path.sample(i * dt), dt) * dt
         st = setup.dual.state(q)
@@ -62,6 +65,11 @@ def _run(setup: Setup, ctl: CooperativeController, path: PosePath, dt: float, ex
                                                        setup.dual.lower - q))))
         if obstacles:
             out["clearance"] = min(float(out["clearance"]), min_clearance(st.p_a, obstacles))
+            out["reach_scale"] = min(float(out["reach_scale"]), ctl.reach_scale)
+            # how far inside its reach (m, negative) each wrist is from its shoulder
+            for i, (sh, wr, _, far) in enumerate(ctl._reach):
+                out["reach"] = max(float(out["reach"]), math.dist(
+                    setup.dual.joint_position(i, sh), setup.dual.joint_position(i, wr)) - far)
     out["q"] = q
     out["p_a"] = setup.dual.state(q).p_a
     return out
@@ -100,13 +108,12 @@ def test_joint_limit_level_keeps_joints_inside_where_the_motion_would_cross(setu
         assert res["drift_r"] < np.radians(1.0)
 
 
-@pytest.mark.parametrize("name", [
-    "dual_panda",
-    pytest.param("dual_iiwa", marks=pytest.mark.xfail(strict=True, reason=(
-        "known limitation: the deflection (amplitude d_max = 0.4 m) pushes the box along "
-        "the hands' axis toward one iiwa, which the arms cannot follow level: tilt 35 deg"))),
-])
+@pytest.mark.parametrize("name", ["dual_panda", "dual_iiwa"])
 def test_deflection_keeps_box_12cm_from_obstacle_on_its_path(setups, name):
+    """On dual_iiwa the deflection (amplitude d_max = 0.4 m) pushes the box along the hands'
+    axis toward one iiwa: unbounded, the far arm stretches out and the box tilts 35 deg;
+    the reach bound scales the deflection down (it must act there) and the box stays
+    level and still 12 cm or more from the obstacle."""
     setup = setups[name]
     mid = setup.path.sample(setup.path.duration / 2).p
     # A 1 cm sphere 2 cm below the middle of the box's path: undeflected, the box centre
@@ -121,7 +128,16 @@ def test_deflection_keeps_box_12cm_from_obstacle_on_its_path(setups, name):
         Deflector(d_min=0.2, d_max=0.4, max_speed=0.25, obstacles=[sphere]))
     res = _run(setup, ctl, setup.path, 0.002, 1.5, [sphere])
     assert res["clearance"] >= 0.12, f"clearance {res['clearance'] * 100:.1f} cm"
+    if name == "dual_iiwa":
+        assert res["reach_scale"] < 0.5, "the reach bound did not act"
+        assert res["reach"] <= -0.04, f"a wrist came within {-res['reach'] * 100:.1f} cm of reach"
     assert res["drift_t"] < 0.002
     assert res["drift_r"] < np.radians(1.0)
     assert res["tilt"] < np.radians(2.0)
+    if name == "dual_iiwa" and res["violation"] >= 0.0:
+        # Checked last, after everything above has passed.
+        pytest.xfail(f"known limitation: arm a's last wrist joint starts at its limit "
+                     f"(-175 deg, hold_posture's IK) and the deflected path turns it "
+                     f"{res['violation']:.3f} rad past it; the joint-limit level has no "
+                     f"freedom left under the relative pose, absolute pose and tilt")
     assert res["violation"] < 0.0
