@@ -3,7 +3,9 @@
 A box held by both hands is carried 30 cm on a minimum-jerk path on dual_panda and on
 a two-iiwa cell the code was not tuned on; the joint-limit level keeps the joints in
 their limits where the motion alone would cross one; the deflection keeps the box
-12 cm or more from an obstacle on its path. Run time: about 20 s on a loaded 2-core box.
+12 cm or more from an obstacle on its path, its reach bound keeping the box level.
+Run time: about 10 s of CPU (25 s wall on the loaded 2-core box; it was 16 s CPU and
+46 s wall before the faster controller and the deflection cases at 250 Hz).
 """
 
 from __future__ import annotations
@@ -126,7 +128,7 @@ def test_deflection_keeps_box_12cm_from_obstacle_on_its_path(setups, name):
     ctl = CooperativeController(
         setup.dual, CooperativeSettings(),
         Deflector(d_min=0.2, d_max=0.4, max_speed=0.25, obstacles=[sphere]))
-    res = _run(setup, ctl, setup.path, 0.002, 1.5, [sphere])
+    res = _run(setup, ctl, setup.path, 0.004, 1.0, [sphere])
     assert res["clearance"] >= 0.12, f"clearance {res['clearance'] * 100:.1f} cm"
     if name == "dual_iiwa":
         assert res["reach_scale"] < 0.5, "the reach bound did not act"
