@@ -209,6 +209,9 @@ class CooperativeController:
         # The reach of each arm, with its elbow outside the joint-limit band (_within_reach).
         self._reach = tuple(dual.reach_chain(i, (float(self._lo[e]), float(self._hi[e])))
                             for i, e in enumerate((dual.elbow_index(0), dual.elbow_index(1))))
+        # Shoulders that the first joint does not move (Panda, iiwa) are read once.
+        self._shoulders = tuple(dual.fixed_joint_position(i, r[0])
+                                for i, r in enumerate(self._reach))
         # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6, in
         # world axes), the
         # absolute linear velocity (3), the absolute angular rows (up for "position_yaw",
@@ -287,36 +290,37 @@ class CooperativeController:
         The goal is projected onto the shells' intersection by alternating radial
         projections; ``reach_scale`` is the deflection kept, ``|x − p_n| / |goal − p_n|``.
         """
-        if not np.count_nonzero(goal - p_n):
+        x = goal.tolist()
+        pn = p_n.tolist()
+        if x == pn:
             self.reach_scale = 1.0
             return goal
         pa = st.p_a.tolist()
-        pn = p_n.tolist()
+        margin = self.settings.reach_margin
         shells = []
         for i, (shoulder, wrist, near, far) in enumerate(self._reach):
-            s = self.dual.joint_position(i, shoulder)
+            s = self._shoulders[i] or self.dual.joint_position(i, shoulder)
             w = self.dual.joint_position(i, wrist)
-            c = [s[k] - w[k] + pa[k] for k in range(3)]
+            c = [s[0] - w[0] + pa[0], s[1] - w[1] + pa[1], s[2] - w[2] + pa[2]]
             dn = math.dist(pn, c)
-            shells.append((c, min(near + self.settings.reach_margin, dn),
-                           max(far - self.settings.reach_margin, dn)))
-        x = goal.tolist()
-        for _ in range(8):
-            moved = False
+            shells.append((c, min(near + margin, dn), max(far - margin, dn)))
+        moved = False
+        for _ in range(8):  # alternating radial projections onto the shells
+            again = False
             for c, inner, outer in shells:
                 r = math.dist(x, c)
                 if r > outer or r < inner:
                     f = (outer if r > outer else inner) / r
-                    x = [c[k] + (x[k] - c[k]) * f for k in range(3)]
-                    moved = True
-            if not moved:
+                    x = [c[0] + (x[0] - c[0]) * f, c[1] + (x[1] - c[1]) * f,
+                         c[2] + (x[2] - c[2]) * f]
+                    again = moved = True
+            if not again:
                 break
-        if x == goal.tolist():
+        if not moved:
             self.reach_scale = 1.0
             return goal
-        out = np.array(x)
-        self.reach_scale = float(np.linalg.norm(out - p_n) / np.linalg.norm(goal - p_n))
-        return out
+        self.reach_scale = math.dist(x, pn) / math.dist(goal.tolist(), pn)
+        return np.array(x)
 
     def _check_period(self, dt: float) -> None:
         top = self._top_gain

@@ -481,6 +481,20 @@ class DualArm:
         """:func:`reach_chain` of arm ``i`` (0 or 1)."""
         return reach_chain(self._models[i], self.arms[i].tip_id, elbow_range)
 
+    def fixed_joint_position(self, i: int, joint: int) -> list[float] | None:
+        """World position (m, 3 floats) of pinocchio joint ``joint`` of arm ``i`` when no joint
+        before it moves it (checked at two postures of each), else None."""
+        model = self._models[i]
+        data = model.createData()
+        out = []
+        for turn in (0.0, 1.0):
+            q = pin.neutral(model)
+            for j in model.supports[joint][1:-1]:
+                q[model.joints[j].idx_q] = turn
+            pin.forwardKinematics(model, data, q)
+            out.append(data.oMi[joint].translation.tolist())
+        return out[0] if math.dist(out[0], out[1]) < 1e-12 else None
+
     def joint_position(self, i: int, joint: int) -> list[float]:
         """World position (m, as 3 floats) of pinocchio joint ``joint`` of arm ``i`` at the
         joint angles of the last :meth:`state` or :meth:`hand` (its forward pass)."""
