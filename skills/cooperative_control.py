@@ -207,10 +207,16 @@ class CooperativeController:
         self._velocity_limits = s.velocity_fraction * dual.velocity_limits
         self._top_gain = max(s.relative_gain, s.absolute_gain, s.tilt_gain, s.joint_limit_gain)
         # The reach of each arm, with its elbow outside the joint-limit band (_within_reach).
-        self._reach = tuple(dual.reach_chain(i, (float(self._lo[e]), float(self._hi[e])))
-                            for i, e in enumerate((dual.elbow_index(0), dual.elbow_index(1))))
+        # An arm whose chain is too short for that model (under 5 joints) is not bounded.
+        reach: list[tuple[int, int, float, float] | None] = []
+        for i, e in enumerate((dual.elbow_index(0), dual.elbow_index(1))):
+            try:
+                reach.append(dual.reach_chain(i, (float(self._lo[e]), float(self._hi[e]))))
+            except ValueError:
+                reach.append(None)
+        self._reach = tuple(reach)
         # Shoulders that the first joint does not move (Panda, iiwa) are read once.
-        self._shoulders = tuple(dual.fixed_joint_position(i, r[0])
+        self._shoulders = tuple(None if r is None else dual.fixed_joint_position(i, r[0])
                                 for i, r in enumerate(self._reach))
         # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6, in
         # world axes), the
@@ -298,7 +304,10 @@ class CooperativeController:
         pa = st.p_a.tolist()
         margin = self.settings.reach_margin
         shells = []
-        for i, (shoulder, wrist, near, far) in enumerate(self._reach):
+        for i, chain in enumerate(self._reach):
+            if chain is None:
+                continue
+            shoulder, wrist, near, far = chain
             s = self._shoulders[i] or self.dual.joint_position(i, shoulder)
             w = self.dual.joint_position(i, wrist)
             c = [s[0] - w[0] + pa[0], s[1] - w[1] + pa[1], s[2] - w[2] + pa[2]]

@@ -69,7 +69,9 @@ def _run(setup: Setup, ctl: CooperativeController, path: PosePath, dt: float, ex
             out["clearance"] = min(float(out["clearance"]), min_clearance(st.p_a, obstacles))
             out["reach_scale"] = min(float(out["reach_scale"]), ctl.reach_scale)
             # how far inside its reach (m, negative) each wrist is from its shoulder
-            for i, (sh, wr, _, far) in enumerate(ctl._reach):
+            for i, chain in enumerate(ctl._reach):
+                assert chain is not None
+                sh, wr, _, far = chain
                 out["reach"] = max(float(out["reach"]), math.dist(
                     setup.dual.joint_position(i, sh), setup.dual.joint_position(i, wr)) - far)
     out["q"] = q

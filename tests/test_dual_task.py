@@ -237,3 +237,21 @@ def test_task_rows_are_the_cooperative_jacobians_stacked(robots, which):
             np.testing.assert_allclose(rows[3:6], st.r2 @ st.j_r[3:], atol=1e-12)
             np.testing.assert_allclose(rows[6:9], st.j_a[:3], atol=1e-12)
             np.testing.assert_allclose(rows[9:], angular @ st.j_a[3:], atol=1e-12)
+
+
+def test_reach_chain_is_the_law_of_cosines_for_the_iiwa(robots):
+    """The iiwa's links between shoulder, elbow and wrist are collinear at zero: the
+    shoulder-wrist distance is sqrt(a² + b² + 2ab cos θ) with a, b the upper arm and the
+    forearm; reach_chain samples it by forward kinematics over the elbow's range."""
+    robot, a1, a2 = robots[1]
+    dual = _dual(robot, a1, a2)
+    model = dual.arms[0].model
+    chain = list(model.supports[model.frames[dual.arms[0].tip_id].parentJoint])
+    length = [float(np.linalg.norm(model.jointPlacements[j].translation)) for j in chain[3:-1]]
+    a, b = length[0] + length[1], length[2] + length[3]
+    shoulder, wrist, near, far = dual.reach_chain(0, (-1.5, 1.5))
+    assert (shoulder, wrist) == (chain[2], chain[-2])
+    assert far == pytest.approx(a + b, abs=1e-9)  # stretched (0 is among the samples)
+    assert near == pytest.approx(np.sqrt(a * a + b * b + 2 * a * b * np.cos(1.5)), abs=1e-9)
+    assert dual.fixed_joint_position(0, shoulder) is not None  # joint 1 turns about it
+    assert dual.fixed_joint_position(0, wrist) is None
