@@ -26,6 +26,11 @@ orientation freedoms, the tilt, to level 3 as a set; ``"pose"`` (6 rows, the til
 task then only acts where level 2 is singular) and ``"position"`` (3 rows, the
 paper's) are available.
 
+The levels are stacked and solved at once where none needs damping
+(:meth:`skills.task_priority.TaskPriority.solve_stacked`). With a deflector, the
+deflected goal is kept within the arms' reach (``reach_margin``; seed 004 has no such
+bound: a deflection along the hands' axis can stretch one arm out and fold the other).
+
 Gains are in 1/s; a discrete controller with period ``dt`` needs ``gain · dt < 1``
 (checked). The joint velocity is finally scaled uniformly into the joints'
 velocity limits (:func:`skills.task_priority.scale_to_limits`), which keeps the
@@ -190,8 +195,9 @@ class CooperativeController:
     (for example ``PosePath.sample(t)``). After each step,
     ``last_state`` is the :class:`CooperativeState` it used and ``tilt_active``,
     ``limit_joints``, ``resolved`` (a set task entered during the step, which was
-    then solved again) and ``scale`` tell what the set-based tasks and the velocity
-    scaling did.
+    then solved again), ``scale`` and ``reach_scale`` (the share of the deflection
+    kept by the reach bound) tell what the set-based tasks, the velocity scaling and
+    the reach bound did.
     """
 
     def __init__(self, dual: DualArm, settings: CooperativeSettings | None = None,
@@ -219,16 +225,17 @@ class CooperativeController:
         self._shoulders = tuple(None if r is None else dual.fixed_joint_position(i, r[0])
                                 for i, r in enumerate(self._reach))
         # Levels 1-3 as one stack of rows (DualArm.task_rows): the relative twist (6, in
-        # world axes), the
-        # absolute linear velocity (3), the absolute angular rows (up for "position_yaw",
-        # all three for "pose", none for "position") and the two tilt rows, filled per step.
+        # world axes), the absolute linear velocity (3), the absolute angular rows (up for
+        # "position_yaw", all three for "pose", none for "position") and the two tilt rows,
+        # filled per step.
         ang = {"pose": np.eye(3), "position_yaw": s.world_up[None, :],
                "position": np.zeros((0, 3))}[s.absolute_rows]
         self._angular = np.vstack((ang, np.zeros((2, 3))))
         self._n_abs = 3 + ang.shape[0]
         # All task velocities as one product: xdot = gains . z with the errors and the
-        # feed-forward z = (p_r0 - p_r, log(R_r0 R_r^T), p_n - p_a, log(R_ref R_a^T), y, v_n,
-        # w_ref) (20,): K_r e_r (6), v_n + K_a e_p (3), K (w_ref + K_a e_w) (k), -K_t y (2).
+        # feed-forward z = (R_2 (p_r0 - p_r), R_2 log(R_r0 R_r^T), p_n - p_a, log(R_ref R_a^T),
+        # y, v_n, w_ref) (20,): K_r e_r (6, world axes), v_n + K_a e_p (3),
+        # K (w_ref + K_a e_w) (k), -K_t y (2).
         k = ang.shape[0]
         gains = np.zeros((8 + self._n_abs, 20))
         gains[0:6, 0:6] = s.relative_gain * np.eye(6)
