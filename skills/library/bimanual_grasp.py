@@ -43,10 +43,11 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
-from forethought.skills.base import Done, Skill
+from forethought.skills.base import Done, Skill, SkillContext
 from forethought.skills.collision import arm_spheres, world_obstacles
 from forethought.skills.context import arm_kinematics, gripper_of
 from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripper_geometry
+from forethought.skills.grasp_planner import Grasp
 from forethought.skills.grip_force import Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.two_hands import (
@@ -64,11 +65,33 @@ PORTS = ("first", "second")
 
 
 class ShareGrasp(HapticGrasp):
-    """``haptic_grasp`` for one hand of two: it squeezes for half the load and no torque.
+    """``haptic_grasp`` for one hand of two, at the grasp the pair chose for it.
 
-    The other hand holds the object's other side, so the object's weight is
-    shared and its torque about this grasp point is taken by the other hand.
+    * **The grasp is given** (``grasp``, the pair's), not looked up among the
+      planner's candidates: a grasp slid toward the object's end is none of
+      them, and without it the closing cannot centre on the first contact
+      (step 1b of ``haptic_grasp``) and pushes the object across the table
+      with one finger instead (a box five times heavier than believed then
+      does not come to the middle: issue 8, heavy_object).
+    * **Half the load, no torque**: the other hand holds the object's other
+      side, so its weight is shared and its torque about this grasp point is
+      taken by the other hand.
+    * **No vertical yield** (step 2b): the hands hold one long object lying on
+      the table, whose contact with the pads is stiff: 0.1 mm up (each hand
+      yielding by itself, or both together) already lifts it off the table,
+      so the hands end carrying a believed 0.8 kg box but not a real one five
+      times heavier, whose wrist forces then differ from the prediction by
+      more than their tolerance (measured on bimanual_carry.xml's box: 6.5 N
+      against 5.4 N; without the yield 4.5 N). The object stays on the table
+      with the pads' preload until ``bimanual_lift`` weighs it.
     """
+
+    def __init__(self, params: dict[str, Any], ctx: SkillContext, grasp: Grasp) -> None:
+        super().__init__(params, ctx)
+        self.planned = grasp
+
+    def _choose(self, state: RobotState) -> None:
+        self.grasp, self.error = self.planned, None
 
     def _squeeze(self, state: RobotState) -> Squeeze:
         p, g = self.params, self.gripper
@@ -79,6 +102,9 @@ class ShareGrasp(HapticGrasp):
             0.5 * obj.mass, contact_friction(obj.friction, g.finger_friction), obj.shape,
             r_tip[:, 1], np.zeros(3), carry_acceleration=p.carry_acceleration,
             limit=g.max_force, safety=p.safety, floor=min(p.force, g.max_force))
+
+    def _yield_step(self, state: RobotState) -> RobotCommand | None:
+        return None
 
 
 class BimanualGrasp(Skill):
@@ -190,11 +216,12 @@ class BimanualGrasp(Skill):
             return Done("success", f"both hands hold '{self.params.object}': {out.message}")
         self.closing = True
         p = self.params
-        for port, arm in zip(PORTS, self.arms, strict=True):
+        assert self.pair is not None
+        for port, arm, reach in zip(PORTS, self.arms, self.pair, strict=True):
             self.closers[port] = ShareGrasp(
                 {"object": p.object, "force": p.force,
                  "carry_acceleration": p.carry_acceleration},
-                self.ctx.for_arm(arm))
+                self.ctx.for_arm(arm), reach.grasp)
         self.phase = SideBySide(dict(self.closers))
         return self.step(state)  # the closing starts in this period
 
