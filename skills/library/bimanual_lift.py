@@ -9,10 +9,16 @@ law and the hands keep their relative pose. A minimal two-hand lift: carrying
 with both hands is ``bimanual_transport``'s.
 
 ``success`` when both lifts succeed and each hand carries at least
-``min_share`` of the summed load (the load is shared, as a two-hand grasp
-should); otherwise ``failure`` naming the hand (a slip) or the shares.
-Signals: ``load_first``/``load_second`` (N, each wrist's share of the
-weight, compared as loads) and recorded ``load_share`` (first / sum).
+``min_share`` of the summed load (both hands hold: :data:`MIN_SHARE` says why
+not a half); otherwise ``failure`` naming the hand (a slip) or the shares.
+Signals: ``load`` (N, the summed weight both wrists carry, compared as a
+load: the world model's mass estimate reads the first load signal a skill
+declares, and the whole object's weight is what it needs, ``m = m_belief +
+(load_observed - load_predicted) / g``), recorded ``load_first`` /
+``load_second`` (N, each wrist's share) and ``load_share`` (first / sum). The
+shares are recorded, not compared: how two stiff grips on one object split
+its weight is statically indeterminate (the pads' torsional friction carries
+the difference), so it says nothing about the object that the sum does not.
 """
 
 from __future__ import annotations
@@ -31,6 +37,13 @@ from forethought.skills.library.lift import Lift
 from forethought.skills.two_hands import SideBySide
 
 PORTS = ("first", "second")
+#: Default least share of the load per hand: a hand that does not hold carries about none. Not
+#: the half a symmetric grasp suggests: two stiff grips on one object share its weight as
+#: their contacts' torsional friction lets them (statically indeterminate), measured in
+#: PyBullet on bimanual_carry.xml's box with grasps symmetric about its centre to 0.1 mm:
+#: 0.28/0.72 at the believed 0.8 kg, 0.22-0.43 after the hands centred on a box five times
+#: heavier (issue 8).
+MIN_SHARE = 0.1
 
 
 class BimanualLift(Skill):
@@ -45,13 +58,14 @@ class BimanualLift(Skill):
             ParamSpec("height", "float", "m", 0.05, "how far both tips rise", minimum=0.0),
             ParamSpec("duration", "float", "s", 2.0, "minimum-jerk movement time",
                       minimum=0.1),
-            ParamSpec("min_share", "float", "", 0.25, "least share of the summed load each "
-                      "hand must carry", minimum=0.0, maximum=0.5),
+            ParamSpec("min_share", "float", "", MIN_SHARE, "least share of the summed load "
+                      "each hand must carry", minimum=0.0, maximum=0.5),
         ),
         hands=PORTS,
         signals=(
-            SignalSpec("load_first", "load", "N", "the first hand's share of the weight"),
-            SignalSpec("load_second", "load", "N", "the second hand's share of the weight"),
+            SignalSpec("load", "load", "N", "the weight both wrists carry together"),
+            SignalSpec("load_first", "recorded", "N", "the first hand's share of the weight"),
+            SignalSpec("load_second", "recorded", "N", "the second hand's share of the weight"),
             SignalSpec("load_share", "recorded", "", "first hand's load over the sum"),
         ),
         needs=frozenset({"arms>=2", "wrist_wrench"}),
@@ -95,6 +109,8 @@ class BimanualLift(Skill):
     def signals(self) -> dict[str, Any]:
         out: dict[str, Any] = {f"load_{k}": v for k, v in self.loads.items()}
         total = sum(self.loads.values())
-        if len(self.loads) == 2 and total > 0.0:
-            out["load_share"] = self.loads["first"] / total
+        if len(self.loads) == 2:
+            out["load"] = total
+            if total > 0.0:
+                out["load_share"] = self.loads["first"] / total
         return out
