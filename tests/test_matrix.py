@@ -13,7 +13,7 @@ from forethought.statemachines import shipped_tasks
 TASKS = sorted(shipped_tasks())
 EMBODIMENTS = sorted(shipped_embodiments())
 #: Shipped tasks that need two arms (one-arm robots declare no substitution for them).
-TWO_ARMS_ONLY = {"bimanual_carry"}
+TWO_ARMS_ONLY = {"bimanual_carry", "pick_then_carry"}
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)

@@ -83,7 +83,7 @@ def test_a_point_the_arm_reached_is_reachable_and_one_beyond_its_links_is_not(pa
 def test_the_shipped_tasks_get_no_reach_warning(embodiment):
     emb = load_embodiment(embodiment)
     for name, path in shipped_tasks().items():
-        if name == "bimanual_carry" and len(emb.arms) < 2:
+        if name in ("bimanual_carry", "pick_then_carry") and len(emb.arms) < 2:
             continue  # a compile error on one arm (tests/test_matrix.py)
         assert reachability_warnings(compile_task(load_task(path), emb)) == []
 

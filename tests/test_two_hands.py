@@ -149,9 +149,15 @@ def test_a_two_hand_task_on_one_arm_names_state_line_and_capability():
 
 
 def test_cli_validate_and_compile_exit_codes(capsys):
-    assert main(["validate", str(task_path("bimanual_carry")), str(task_path("handover"))]) == 0
+    assert main(["validate", str(task_path("bimanual_carry")), str(task_path("handover")),
+                 str(task_path("pick_then_carry"))]) == 0
     assert main(["compile", "bimanual_carry", "--embodiment", "dual_panda"]) == 0
+    assert main(["compile", "pick_then_carry", "--embodiment", "dual_panda"]) == 0
     capsys.readouterr()
+    # One hand, then two: the first two-hand state is the located error.
+    assert main(["compile", "pick_then_carry", "--embodiment", "panda"]) == 2
+    assert "pick_then_carry.xml:95:5: state 'grasp_both' (bimanual_grasp) needs 2 arms " \
+           "(capability 'arms>=2'); embodiment 'panda' has 1" in capsys.readouterr().err
     assert main(["compile", "bimanual_carry", "--embodiment", "panda"]) == 2
     err = capsys.readouterr().err
     assert "bimanual_carry.xml:31:5: state 'grasp' (bimanual_grasp) needs 2 arms (capability " \
