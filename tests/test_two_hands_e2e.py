@@ -1,7 +1,8 @@
 """Two-hand tasks end to end (runner over zenoh, belief predicted, robot acted, perceived).
 
-Slow: about 120 s together on this machine (handover on dual_panda about 57 s,
-through panda's substitution about 33 s, bimanual_carry about 27 s).
+Slow: about 90 s together on this machine (handover on dual_panda about 57 s,
+through panda's substitution about 33 s). bimanual_carry's one episode is
+tests/test_bimanual_carry_episode.py's.
 """
 
 from __future__ import annotations
@@ -55,19 +56,3 @@ def test_handover_on_one_arm_runs_the_substitution_and_succeeds(tmp_path):
         "handover/5_reach", "handover/6_haptic_grasp", "handover/7_lift"]
     # Any surprise is a sensor value outside tolerance (level 1), none an outcome.
     assert all(e["level"] == 1 for e in evs if e["event"] == "surprise")
-
-
-def test_bimanual_carry_lifts_the_box_with_both_hands(tmp_path):
-    code, evs = run(tmp_path, "bimanual_carry", "dual_panda")
-    assert code == 0 and evs[-1]["success"] is True, evs[-1]
-    assert [e for e in evs if e["event"] == "surprise"] == []
-    out = {e["path"]: e["signals"] for e in acted(evs)}
-    lift = out["lift"]
-    assert out["lift"]["object_position:box"][2] - out["grasp"]["object_position:box"][2] > 0.04
-    # bimanual_lift itself fails below a 25 % share; half each is what issue 8 asks.
-    share = lift["skill:load_share"]
-    assert share > 0.25, share
-    if not 0.3 < share < 0.7:
-        pytest.xfail(f"bimanual_grasp's two grasp points are not symmetric about the box's "
-                     f"centre of mass, so the hands share its weight {share:.2f}/{1 - share:.2f} "
-                     f"(issue 8)")
