@@ -16,7 +16,6 @@ import pytest
 from forethought.architecture.interfaces.geometry import GRAVITY, quat_to_matrix
 from forethought.architecture.runner import load_all, local_robot, run_episode
 from forethought.architecture.trace import read_trace
-from forethought.skills.library.bimanual_lift import MIN_SHARE
 
 pytestmark = pytest.mark.slow
 
@@ -46,10 +45,10 @@ def test_bimanual_carry_on_dual_panda_succeeds_level_and_unsurprised(tmp_path):
     assert lift["object_position:box"][2] - acted["grasp"]["object_position:box"][2] > 0.04
     weight = loaded.task.scene.object("box").mass * GRAVITY
     assert lift["skill:load"] == pytest.approx(weight, rel=0.05)
-    # Each hand carries a share (bimanual_lift's floor is 10 %); not the half a symmetric grasp
-    # suggests: the split between two stiff grips is statically indeterminate (MIN_SHARE's note).
+    # Each hand carries a part; not the half a symmetric grasp suggests: the split between two
+    # stiff grips is statically indeterminate (bimanual_lift.MIN_SHARE's note).
     share = lift["skill:load_share"]
-    assert MIN_SHARE <= share <= 1.0 - MIN_SHARE, share
+    assert 0.1 <= share <= 0.9, share
     for state in ("carry", "set_down"):
         s = acted[state]
         assert s["skill:drift_translation"] <= 2.0, (state, s)

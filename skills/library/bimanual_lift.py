@@ -9,8 +9,8 @@ law and the hands keep their relative pose. A minimal two-hand lift: carrying
 with both hands is ``bimanual_transport``'s.
 
 ``success`` when both lifts succeed and each hand carries at least
-``min_share`` of the summed load (both hands hold: :data:`MIN_SHARE` says why
-not a half); otherwise ``failure`` naming the hand (a slip) or the shares.
+``min_share`` of the summed load, when given (:data:`MIN_SHARE` says why
+it is not checked by default); otherwise ``failure`` naming the hand (a slip) or the shares.
 Signals: ``load`` (N, the summed weight both wrists carry, compared as a
 load: the world model's mass estimate reads the first load signal a skill
 declares, and the whole object's weight is what it needs, ``m = m_belief +
@@ -37,13 +37,14 @@ from forethought.skills.library.lift import Lift
 from forethought.skills.two_hands import SideBySide
 
 PORTS = ("first", "second")
-#: Default least share of the load per hand: a hand that does not hold carries about none. Not
-#: the half a symmetric grasp suggests: two stiff grips on one object share its weight as
-#: their contacts' torsional friction lets them (statically indeterminate), measured in
-#: PyBullet on bimanual_carry.xml's box with grasps symmetric about its centre to 0.1 mm:
-#: 0.28/0.72 at the believed 0.8 kg, 0.22-0.43 after the hands centred on a box five times
-#: heavier (issue 8).
-MIN_SHARE = 0.1
+#: Default least share of the load per hand: 0, not checked. Two stiff grips on one object
+#: share its weight as their contacts' torsional friction lets them (statically
+#: indeterminate), not as the grasp points' symmetry says: measured in PyBullet on
+#: bimanual_carry.xml's box with grasps symmetric about its centre to 0.1 mm, 0.28/0.72 at
+#: the believed 0.8 kg, 0.22-0.43 after the hands centred on a box five times heavier, and
+#: -0.18 (the first hand pushing up) in a belief whose two arms were synced to hands that
+#: had centred 3 mm (issue 8). A task that wants a share says so with ``min_share``.
+MIN_SHARE = 0.0
 
 
 class BimanualLift(Skill):
@@ -96,7 +97,7 @@ class BimanualLift(Skill):
             return Done("failure", f"{self.ctx.path}: bimanual_lift: the wrists weigh "
                                    f"nothing held ({self.loads} N)")
         low = min(self.loads, key=lambda k: self.loads[k])
-        if self.loads[low] < self.params.min_share * total:
+        if self.params.min_share > 0.0 and self.loads[low] < self.params.min_share * total:
             return Done("failure", f"{self.ctx.path}: bimanual_lift: the load is not shared: "
                                    f"the {low} hand carries {self.loads[low]:.2f} N of "
                                    f"{total:.2f} N (least share {self.params.min_share:.2f})")
