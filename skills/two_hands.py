@@ -8,6 +8,10 @@ more ``step`` calls; its arm and gripper hold their last command (the robot
 interface's contract for absent commands). The run fails as soon as one
 piece fails, naming which.
 
+:func:`arm_grasps` is the grasp-choice rule of both two-hand skills
+(bimanual_grasp and regrasp, one copy): one arm's candidates from the grasp
+planner, slid along the pads' width, those it reaches.
+
 :func:`grasp_pairs` chooses grasps for two arms on one object at once: each
 arm's candidates from the grasp planner (:mod:`skills.grasp_planner`),
 top grasps also slid toward the object's two ends along the tip's x axis (so
@@ -37,10 +41,11 @@ from forethought.architecture.interfaces.geometry import quat_to_matrix
 from forethought.skills.approach import plan_reach
 from forethought.skills.avoidance import collision_free_posture
 from forethought.skills.base import Done, SkillContext
-from forethought.skills.collision import ArmSpheres, Obstacle, scene_obstacles
+from forethought.skills.collision import ArmSpheres, Obstacle, arm_spheres, scene_obstacles
 from forethought.skills.commanders import Chain, hold
 from forethought.skills.context import arm_kinematics, gripper_of
-from forethought.skills.grasp_planner import Grasp, GripperGeometry
+from forethought.skills.grasp_choice import candidates_for, gripper_geometry
+from forethought.skills.grasp_planner import ApproachChoice, Grasp, GripperGeometry
 from forethought.skills.kinematics import ArmKinematics
 from forethought.skills.posture import PostureResult
 
@@ -249,6 +254,54 @@ def reachable_grasps(kin: ArmKinematics, grasps: Sequence[Grasp], q0: np.ndarray
             continue
         out.append(Reachable(g, at.q, float(np.sum((at.q - q0) ** 2))))
     return out, why
+
+
+@dataclass(frozen=True)
+class ArmGrasps:
+    """What :func:`arm_grasps` found for one arm: the grasps it reaches and why not the rest.
+
+    ``reachable`` as :func:`reachable_grasps` returns them, ``reasons`` the
+    solver's for the others, ``tried`` how many grasps were tried and
+    ``planned`` how many the grasp planner gave before sliding and filtering
+    (for messages).
+    """
+
+    reachable: list[Reachable]
+    reasons: list[str]
+    tried: int
+    planned: int
+
+
+def arm_grasps(ctx: SkillContext, arm: str, belief: ObjectBelief, choice: ApproachChoice,
+               q0: np.ndarray, back: float, obstacles: Sequence[Obstacle], *,
+               slide: float, keep_unslid: bool,
+               side_of: np.ndarray | None = None) -> ArmGrasps:
+    """The grasps of ``belief`` that ``arm`` reaches from ``q0``: the rule both two-hand skills use.
+
+    The grasp planner's candidates for ``arm``'s gripper (``choice``: auto,
+    top or side), each also slid toward the object's two ends by at least
+    ``slide`` m (:func:`slid_to_ends`); with ``keep_unslid`` the planner's own
+    candidates stay too (a handover's taker), otherwise only side grasps do
+    and top grasps are slid (two hands side by side on one object). With
+    ``side_of`` (3,) m, only grasps on ``arm``'s own side of that point
+    (toward its base) are kept: the far side would cross the other arm. Then
+    :func:`reachable_grasps` with ``arm``'s spheres, the table and
+    ``obstacles``.
+    """
+    actx = ctx.for_arm(arm)
+    geometry = gripper_geometry(gripper_of(actx))
+    table_z = ctx.world.table_height()
+    planned = candidates_for(belief, geometry, table_z, choice)
+    slid = [s for g in planned if keep_unslid or g.approach == "top"
+            for s in slid_to_ends(g, belief, geometry, slide)]
+    grasps = planned + slid if keep_unslid else slid + [g for g in planned
+                                                        if g.approach == "side"]
+    if side_of is not None:
+        base = arm_base(ctx.embodiment, arm)
+        grasps = [g for g in grasps if np.dot(g.position - side_of, base - side_of) > 0.0]
+    ok, why = reachable_grasps(arm_kinematics(actx), grasps, q0, back,
+                               arm_spheres(ctx.embodiment, arm), obstacles, table_z)
+    return ArmGrasps(ok, why, len(grasps), len(planned))
 
 
 def arms_clearance(a: ArmSpheres, qa: np.ndarray, b: ArmSpheres, qb: np.ndarray) -> float:

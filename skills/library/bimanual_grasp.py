@@ -32,7 +32,7 @@ N), and recorded: ``separation`` (m between the two grasp points).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -45,19 +45,18 @@ from forethought.architecture.interfaces import (
 )
 from forethought.skills.base import Done, Skill, SkillContext
 from forethought.skills.collision import arm_spheres, world_obstacles
-from forethought.skills.context import arm_kinematics, gripper_of
-from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripper_geometry
-from forethought.skills.grasp_planner import Grasp
+from forethought.skills.context import arm_kinematics
+from forethought.skills.grasp_choice import GRASP_CHOICES
+from forethought.skills.grasp_planner import ApproachChoice, Grasp
 from forethought.skills.grip_force import Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.two_hands import (
+    MIN_SEPARATION,
     MoveTo,
     Reachable,
     SideBySide,
-    arm_base,
+    arm_grasps,
     grasp_pairs,
-    reachable_grasps,
-    slid_to_ends,
 )
 
 #: The hand ports, in the order a state names their roles (``hands="left right"``).
@@ -162,37 +161,27 @@ class BimanualGrasp(Skill):
         p, ctx = self.params, self.ctx
         if p.grasp not in GRASP_CHOICES:
             raise ValueError(f"grasp '{p.grasp}': expected one of {', '.join(GRASP_CHOICES)}")
+        choice = cast(ApproachChoice, p.grasp)  # checked above
         belief = ctx.world.object(p.object)
         reach: list[list[Reachable]] = []
         centre = np.asarray(belief.pose.position, dtype=float)
         for port, arm in zip(PORTS, self.arms, strict=True):
-            actx = ctx.for_arm(arm)
-            kin = arm_kinematics(actx)
-            geometry = gripper_geometry(gripper_of(actx))
-            planned = candidates_for(belief, geometry, ctx.world.table_height(), p.grasp)
-            grasps = [s for g in planned if g.approach == "top"
-                      for s in slid_to_ends(g, belief, geometry)]
-            grasps += [g for g in planned if g.approach == "side"]
-            if not grasps:
-                self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no grasp for two "
-                              f"hands fits the {port} hand's gripper ({len(planned)} one-hand "
-                              "grasps fit)")
-                return None
-            # The arm's own side of the object only: the far side would cross the other arm.
-            base = arm_base(ctx.embodiment, arm)
-            near = [g for g in grasps if np.dot(g.position - centre, base - centre) > 0.0]
             q0 = np.asarray(state.arms[arm].q, dtype=float)
-            obstacles = world_obstacles(ctx.world, (p.object,))
-            ok, why = reachable_grasps(kin, near, q0, p.approach_distance,
-                                       arm_spheres(ctx.embodiment, arm), obstacles,
-                                       ctx.world.table_height())
-            if not ok:
-                first = f" (first: {why[0]})" if why else ""
+            found = arm_grasps(ctx, arm, belief, choice, q0, p.approach_distance,
+                               world_obstacles(ctx.world, (p.object,)),
+                               slide=0.5 * MIN_SEPARATION, keep_unslid=False, side_of=centre)
+            if not found.reachable:
+                if found.tried == 0:
+                    self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no grasp for two "
+                                  f"hands fits the {port} hand's gripper on its side "
+                                  f"({found.planned} one-hand grasps fit)")
+                    return None
+                first = f" (first: {found.reasons[0]})" if found.reasons else ""
                 self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': unreachable: arm "
-                              f"'{arm}' ({port} hand) reaches none of the {len(near)} grasps "
+                              f"'{arm}' ({port} hand) reaches none of the {found.tried} grasps "
                               f"on its side{first}")
                 return None
-            reach.append(ok)
+            reach.append(found.reachable)
         spheres = (arm_spheres(ctx.embodiment, self.arms[0]),
                    arm_spheres(ctx.embodiment, self.arms[1]))
         pairs = grasp_pairs(reach[0], reach[1], centre, spheres)

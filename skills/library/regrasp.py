@@ -49,7 +49,7 @@ Signals: ``handover_position`` (m, object centre at the handover, recorded),
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -68,7 +68,8 @@ from forethought.skills.base import Done, Skill
 from forethought.skills.collision import Obstacle, arm_spheres, world_obstacles
 from forethought.skills.commanders import CartesianLine
 from forethought.skills.context import arm_kinematics, gripper_of
-from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripper_geometry
+from forethought.skills.grasp_choice import GRASP_CHOICES
+from forethought.skills.grasp_planner import ApproachChoice
 from forethought.skills.library.grasp import HapticGrasp
 from forethought.skills.planning import max_step
 from forethought.skills.sensors import NO_CONTACT, tactile, wrist_force
@@ -77,8 +78,7 @@ from forethought.skills.two_hands import (
     MoveTo,
     Reachable,
     arm_base,
-    reachable_grasps,
-    slid_to_ends,
+    arm_grasps,
 )
 
 PORTS = ("giver", "taker")
@@ -184,17 +184,16 @@ class Regrasp(Skill):
         ctx, p = self.ctx, self.params
         belief = ctx.world.object(p.object)
         centre0 = np.asarray(belief.pose.position, dtype=float)
-        gctx, tctx = ctx.for_arm(self.giver), ctx.for_arm(self.taker)
-        gkin, tkin = arm_kinematics(gctx), arm_kinematics(tctx)
+        gctx = ctx.for_arm(self.giver)
+        gkin = arm_kinematics(gctx)
         qg0 = np.asarray(state.arms[self.giver].q, dtype=float)
         qt0 = np.asarray(state.arms[self.taker].q, dtype=float)
         tip0, r_tip = gkin.fk(qg0)
         offset = tip0 - centre0
-        gsph, tsph = arm_spheres(ctx.embodiment, self.giver), arm_spheres(ctx.embodiment,
-                                                                          self.taker)
+        gsph = arm_spheres(ctx.embodiment, self.giver)
         table_z = ctx.world.table_height()
         others = world_obstacles(ctx.world, (p.object,))
-        geometry = gripper_geometry(gripper_of(tctx))
+        choice = cast(ApproachChoice, p.taker_grasp)  # checked in on_start
         reasons: list[str] = []
         for h in handover_points(arm_base(ctx.embodiment, self.giver),
                                  arm_base(ctx.embodiment, self.taker), p.height):
@@ -205,18 +204,16 @@ class Regrasp(Skill):
                 continue
             moved = replace(belief, pose=Pose((float(h[0]), float(h[1]), float(h[2])),
                                               belief.pose.orientation))
-            planned = candidates_for(moved, geometry, table_z, p.taker_grasp)
             # Also slid along the pads' width, away from the giver's hand if the object is long
-            # enough: the spheres' clearance below decides which side is free.
-            grasps = planned + [s for g in planned
-                                for s in slid_to_ends(g, moved, geometry, SLIDE)]
+            # enough: the spheres' clearance from the giver's arm decides which side is free.
             giver_arm = _arm_obstacles(f"the giver arm '{self.giver}'", gsph.centers(at.q),
                                        gsph.radii)
-            ok, why = reachable_grasps(tkin, grasps, qt0, p.approach_distance, tsph,
-                                       others + giver_arm, table_z)
+            found = arm_grasps(ctx, self.taker, moved, choice, qt0, p.approach_distance,
+                               others + giver_arm, slide=SLIDE, keep_unslid=True)
+            ok = found.reachable
             if not ok:
-                first = f" (first: {why[0]})" if why else ""
-                reasons.append(f"taker at {np.round(h, 2).tolist()}: none of {len(grasps)} "
+                first = f" (first: {found.reasons[0]})" if found.reasons else ""
+                reasons.append(f"taker at {np.round(h, 2).tolist()}: none of {found.tried} "
                                f"grasps is free and reachable{first}")
                 continue
             best: Reachable = min(ok, key=lambda r: r.cost)
