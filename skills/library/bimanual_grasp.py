@@ -49,7 +49,7 @@ from forethought.skills.context import arm_kinematics
 from forethought.skills.grasp_choice import GRASP_CHOICES
 from forethought.skills.grasp_planner import ApproachChoice, Grasp
 from forethought.skills.grip_force import Squeeze, contact_friction, squeeze_to_carry
-from forethought.skills.library.grasp import HapticGrasp
+from forethought.skills.library.grasp import CENTRE_TIME, HapticGrasp
 from forethought.skills.two_hands import (
     MIN_SEPARATION,
     MoveTo,
@@ -69,9 +69,11 @@ class ShareGrasp(HapticGrasp):
     * **The grasp is given** (``grasp``, the pair's), not looked up among the
       planner's candidates: a grasp slid toward the object's end is none of
       them, and without it the closing cannot centre on the first contact
-      (step 1b of ``haptic_grasp``) and pushes the object across the table
-      with one finger instead (a box five times heavier than believed then
-      does not come to the middle: issue 8, heavy_object).
+      (step 1b of ``haptic_grasp``). It centres only after the push of step 2
+      failed (one finger for the whole ramp): a box five times heavier than
+      believed does not come to the middle (issue 8, heavy_object: 6 of 10
+      bimanual_carry episodes failed there), while a hand that centres where
+      the belief's does not leaves the belief inconsistent (``_start_follow``).
     * **Half the load, no torque**: the other hand holds the object's other
       side, so its weight is shared and its torque about this grasp point is
       taken by the other hand.
@@ -88,9 +90,30 @@ class ShareGrasp(HapticGrasp):
     def __init__(self, params: dict[str, Any], ctx: SkillContext, grasp: Grasp) -> None:
         super().__init__(params, ctx)
         self.planned = grasp
+        self.push_failed = False
 
     def _choose(self, state: RobotState) -> None:
         self.grasp, self.error = self.planned, None
+
+    def _start_follow(self, state: RobotState, touch: np.ndarray) -> bool:
+        # Push first: a hand that moves while the belief's does not (its object stands where
+        # believed) is synced to the robot with the object it holds carried along, once per
+        # arm, which for an object in two hands misplaces it against the first hand's fingers
+        # (bimanual_carry nominal seed 5: hands centred 2.3 and 2.7 mm, a predicted share of
+        # 0.20 and wrist surprises at the set-down). Centre only when the push fails.
+        return self.push_failed and super()._start_follow(state, touch)
+
+    def _squeeze_step(self, state: RobotState, touch: np.ndarray) -> RobotCommand | Done:
+        if (self.contact_width is None and not self.push_failed and self.touch_time is not None
+                and state.time - self.touch_time >= CENTRE_TIME - self.ctx.control_dt - 1e-9
+                and not bool(np.all(touch > self.contact_force))
+                and bool(np.any(touch > self.contact_force))):
+            # One finger has pushed the whole ramp and the object did not come to the middle
+            # (heavier than believed, or blocked): centre the hand on that finger's contact.
+            self.push_failed = True
+            if self._start_follow(state, touch):
+                return self._follow_step(state)
+        return super()._squeeze_step(state, touch)
 
     def _squeeze(self, state: RobotState) -> Squeeze:
         p, g = self.params, self.gripper
