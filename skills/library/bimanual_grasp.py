@@ -32,7 +32,7 @@ N), and recorded: ``separation`` (m between the two grasp points).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -43,20 +43,20 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
-from forethought.skills.base import Done, Skill
+from forethought.skills.base import Done, Skill, SkillContext
 from forethought.skills.collision import arm_spheres, world_obstacles
-from forethought.skills.context import arm_kinematics, gripper_of
-from forethought.skills.grasp_choice import GRASP_CHOICES, candidates_for, gripper_geometry
+from forethought.skills.context import arm_kinematics
+from forethought.skills.grasp_choice import GRASP_CHOICES
+from forethought.skills.grasp_planner import ApproachChoice, Grasp
 from forethought.skills.grip_force import Squeeze, contact_friction, squeeze_to_carry
-from forethought.skills.library.grasp import HapticGrasp
+from forethought.skills.library.grasp import CENTRE_TIME, HapticGrasp
 from forethought.skills.two_hands import (
+    MIN_SEPARATION,
     MoveTo,
     Reachable,
     SideBySide,
-    arm_base,
+    arm_grasps,
     grasp_pairs,
-    reachable_grasps,
-    slid_to_ends,
 )
 
 #: The hand ports, in the order a state names their roles (``hands="left right"``).
@@ -64,11 +64,56 @@ PORTS = ("first", "second")
 
 
 class ShareGrasp(HapticGrasp):
-    """``haptic_grasp`` for one hand of two: it squeezes for half the load and no torque.
+    """``haptic_grasp`` for one hand of two, at the grasp the pair chose for it.
 
-    The other hand holds the object's other side, so the object's weight is
-    shared and its torque about this grasp point is taken by the other hand.
+    * **The grasp is given** (``grasp``, the pair's), not looked up among the
+      planner's candidates: a grasp slid toward the object's end is none of
+      them, and without it the closing cannot centre on the first contact
+      (step 1b of ``haptic_grasp``). It centres only after the push of step 2
+      failed (one finger for the whole ramp): a box five times heavier than
+      believed does not come to the middle (issue 8, heavy_object: 6 of 10
+      bimanual_carry episodes failed there), while a hand that centres where
+      the belief's does not leaves the belief inconsistent (``_start_follow``).
+    * **Half the load, no torque**: the other hand holds the object's other
+      side, so its weight is shared and its torque about this grasp point is
+      taken by the other hand.
+    * **No vertical yield** (step 2b): the hands hold one long object lying on
+      the table, whose contact with the pads is stiff: 0.1 mm up (each hand
+      yielding by itself, or both together) already lifts it off the table,
+      so the hands end carrying a believed 0.8 kg box but not a real one five
+      times heavier, whose wrist forces then differ from the prediction by
+      more than their tolerance (measured on bimanual_carry.xml's box: 6.5 N
+      against 5.4 N; without the yield 4.5 N). The object stays on the table
+      with the pads' preload until ``bimanual_lift`` weighs it.
     """
+
+    def __init__(self, params: dict[str, Any], ctx: SkillContext, grasp: Grasp) -> None:
+        super().__init__(params, ctx)
+        self.planned = grasp
+        self.push_failed = False
+
+    def _choose(self, state: RobotState) -> None:
+        self.grasp, self.error = self.planned, None
+
+    def _start_follow(self, state: RobotState, touch: np.ndarray) -> bool:
+        # Push first: a hand that moves while the belief's does not (its object stands where
+        # believed) is synced to the robot with the object it holds carried along, once per
+        # arm, which for an object in two hands misplaces it against the first hand's fingers
+        # (bimanual_carry nominal seed 5: hands centred 2.3 and 2.7 mm, a predicted share of
+        # 0.20 and wrist surprises at the set-down). Centre only when the push fails.
+        return self.push_failed and super()._start_follow(state, touch)
+
+    def _squeeze_step(self, state: RobotState, touch: np.ndarray) -> RobotCommand | Done:
+        if (self.contact_width is None and not self.push_failed and self.touch_time is not None
+                and state.time - self.touch_time >= CENTRE_TIME - self.ctx.control_dt - 1e-9
+                and not bool(np.all(touch > self.contact_force))
+                and bool(np.any(touch > self.contact_force))):
+            # One finger has pushed the whole ramp and the object did not come to the middle
+            # (heavier than believed, or blocked): centre the hand on that finger's contact.
+            self.push_failed = True
+            if self._start_follow(state, touch):
+                return self._follow_step(state)
+        return super()._squeeze_step(state, touch)
 
     def _squeeze(self, state: RobotState) -> Squeeze:
         p, g = self.params, self.gripper
@@ -79,6 +124,9 @@ class ShareGrasp(HapticGrasp):
             0.5 * obj.mass, contact_friction(obj.friction, g.finger_friction), obj.shape,
             r_tip[:, 1], np.zeros(3), carry_acceleration=p.carry_acceleration,
             limit=g.max_force, safety=p.safety, floor=min(p.force, g.max_force))
+
+    def _yield_step(self, state: RobotState) -> RobotCommand | None:
+        return None
 
 
 class BimanualGrasp(Skill):
@@ -136,37 +184,27 @@ class BimanualGrasp(Skill):
         p, ctx = self.params, self.ctx
         if p.grasp not in GRASP_CHOICES:
             raise ValueError(f"grasp '{p.grasp}': expected one of {', '.join(GRASP_CHOICES)}")
+        choice = cast(ApproachChoice, p.grasp)  # checked above
         belief = ctx.world.object(p.object)
         reach: list[list[Reachable]] = []
         centre = np.asarray(belief.pose.position, dtype=float)
         for port, arm in zip(PORTS, self.arms, strict=True):
-            actx = ctx.for_arm(arm)
-            kin = arm_kinematics(actx)
-            geometry = gripper_geometry(gripper_of(actx))
-            planned = candidates_for(belief, geometry, ctx.world.table_height(), p.grasp)
-            grasps = [s for g in planned if g.approach == "top"
-                      for s in slid_to_ends(g, belief, geometry)]
-            grasps += [g for g in planned if g.approach == "side"]
-            if not grasps:
-                self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no grasp for two "
-                              f"hands fits the {port} hand's gripper ({len(planned)} one-hand "
-                              "grasps fit)")
-                return None
-            # The arm's own side of the object only: the far side would cross the other arm.
-            base = arm_base(ctx.embodiment, arm)
-            near = [g for g in grasps if np.dot(g.position - centre, base - centre) > 0.0]
             q0 = np.asarray(state.arms[arm].q, dtype=float)
-            obstacles = world_obstacles(ctx.world, (p.object,))
-            ok, why = reachable_grasps(kin, near, q0, p.approach_distance,
-                                       arm_spheres(ctx.embodiment, arm), obstacles,
-                                       ctx.world.table_height())
-            if not ok:
-                first = f" (first: {why[0]})" if why else ""
+            found = arm_grasps(ctx, arm, belief, choice, q0, p.approach_distance,
+                               world_obstacles(ctx.world, (p.object,)),
+                               slide=0.5 * MIN_SEPARATION, keep_unslid=False, side_of=centre)
+            if not found.reachable:
+                if found.tried == 0:
+                    self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': no grasp for two "
+                                  f"hands fits the {port} hand's gripper on its side "
+                                  f"({found.planned} one-hand grasps fit)")
+                    return None
+                first = f" (first: {found.reasons[0]})" if found.reasons else ""
                 self.error = (f"{ctx.path}: bimanual_grasp '{p.object}': unreachable: arm "
-                              f"'{arm}' ({port} hand) reaches none of the {len(near)} grasps "
+                              f"'{arm}' ({port} hand) reaches none of the {found.tried} grasps "
                               f"on its side{first}")
                 return None
-            reach.append(ok)
+            reach.append(found.reachable)
         spheres = (arm_spheres(ctx.embodiment, self.arms[0]),
                    arm_spheres(ctx.embodiment, self.arms[1]))
         pairs = grasp_pairs(reach[0], reach[1], centre, spheres)
@@ -190,11 +228,12 @@ class BimanualGrasp(Skill):
             return Done("success", f"both hands hold '{self.params.object}': {out.message}")
         self.closing = True
         p = self.params
-        for port, arm in zip(PORTS, self.arms, strict=True):
+        assert self.pair is not None
+        for port, arm, reach in zip(PORTS, self.arms, self.pair, strict=True):
             self.closers[port] = ShareGrasp(
                 {"object": p.object, "force": p.force,
                  "carry_acceleration": p.carry_acceleration},
-                self.ctx.for_arm(arm))
+                self.ctx.for_arm(arm), reach.grasp)
         self.phase = SideBySide(dict(self.closers))
         return self.step(state)  # the closing starts in this period
 
