@@ -12,14 +12,17 @@ import pytest
 from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import (
     ArmCommand,
+    ArmState,
     EmbodimentSpec,
     GripperCommand,
+    GripperState,
     MarkerSpec,
     ObjectSpec,
     Pose,
     Push,
     RobotCommand,
     RobotInterface,
+    RobotState,
     SceneSpec,
     SensorNoise,
     SignalSpec,
@@ -311,3 +314,51 @@ def test_a_heavier_real_cube_is_felt_and_weighed(panda: EmbodimentSpec) -> None:
         assert levels.get("skill:load") == 1
         # Truth 0.5 kg, believed 0.1 kg; weighed by the wrist force of the hanging cube.
         assert belief.object("cube").mass == pytest.approx(0.5, abs=0.05)
+
+
+class _TwoHandPhysics:
+    """A stand-in for the belief's physics: two arms whose tip is at ``(q[0], y, 0.5)``,
+    both holding one box (test seam for :meth:`BeliefWorld.sync_robot`)."""
+
+    def __init__(self) -> None:
+        zero = np.zeros(7)
+        self.q = {"left": zero.copy(), "right": zero.copy()}
+        self.y = {"left": 0.1, "right": -0.1}
+        self.box = Pose((0.0, 0.0, 0.5))
+        self.teleports: list[str] = []
+
+    def read_state(self) -> RobotState:
+        arms = {a: ArmState(q.copy(), np.zeros(7), np.zeros(7), np.zeros(6))
+                for a, q in self.q.items()}
+        grippers = {a: GripperState(0.05, 0.0, 20.0, (10.0, 10.0)) for a in self.q}
+        return RobotState(0.0, arms, grippers)
+
+    def tip_pose(self, arm: str) -> Pose:
+        return Pose((float(self.q[arm][0]), self.y[arm], 0.5))
+
+    def set_arm_joints(self, arm: str, q: np.ndarray) -> None:
+        self.q[arm] = np.asarray(q, dtype=float).copy()
+        self.teleports.append(arm)
+
+    def object_pose(self, name: str) -> Pose:
+        return self.box
+
+    def set_object_pose(self, name: str, pose: Pose) -> None:
+        self.box = pose
+
+    def held_objects(self, arm: str) -> set[str]:
+        return {"box"}
+
+
+def test_sync_robot_moves_an_object_in_two_hands_once() -> None:
+    dual = load_embodiment("dual_panda")
+    box = ObjectSpec("box", "box", (0.3, 0.1, 0.06), 0.8, 1.0, Pose((0.0, 0.0, 0.5)))
+    physics = _TwoHandPhysics()
+    belief = BeliefWorld(dual, SceneSpec(objects=(box,)), physics=physics)  # type: ignore[arg-type]
+    measured = physics.read_state()
+    measured.arms["left"].q[0] = 0.01  # each hand 1 cm along x of the belief
+    measured.arms["right"].q[0] = 0.01
+    assert sorted(belief.sync_robot(measured)) == ["left", "right"]
+    assert sorted(physics.teleports) == ["left", "right"]
+    # Carried along by each hand in turn, the box moved 2 cm; it moves with the hands: 1 cm.
+    np.testing.assert_allclose(physics.box.position, (0.01, 0.0, 0.5), atol=1e-12)

@@ -291,7 +291,7 @@ class BeliefWorld:
         than :data:`JOINT_SYNC_EPS` rad is teleported (at rest, motor targets
         follow). An object the belief's gripper holds would stay behind and end
         up inside the fingers, so it is carried along: its pose relative to
-        the tip frame is kept.
+        the tip frame is kept (of the first arm holding it, for one in two hands).
 
         Fingers: a teleport resets the gripper's target to "hold this width",
         so it is done only when that is what the real gripper does: nothing
@@ -306,19 +306,23 @@ class BeliefWorld:
         """
         moved = []
         held = self.held_objects()
+        # An object in two hands follows one of them (the first that holds it): carried
+        # along by each hand in turn, it would move by both hands' corrections.
+        anchor: dict[str, str] = {}
+        for arm in state.arms:
+            for n in sorted(held.get(arm, set())):
+                anchor.setdefault(n, arm)
+        local = {n: relative_pose(self.physics.tip_pose(arm), self.physics.object_pose(n))
+                 for n, arm in anchor.items()}
+        teleported: set[str] = set()
         for arm, arm_state in state.arms.items():
             current = self.physics.read_state()
             q_now = current.arms[arm].q
             q = np.asarray(arm_state.q, dtype=float)
             changed = False
             if np.max(np.abs(q - q_now)) > JOINT_SYNC_EPS:
-                carried = held.get(arm, set())
-                tip_before = self.physics.tip_pose(arm)
-                local = {n: relative_pose(tip_before, self.physics.object_pose(n)) for n in carried}
                 self.physics.set_arm_joints(arm, q)
-                tip_after = self.physics.tip_pose(arm)
-                for n, rel in local.items():
-                    self.physics.set_object_pose(n, compose_pose(tip_after, rel))
+                teleported.add(arm)
                 changed = True
             g_state = state.grippers.get(arm)
             g_belief = current.grippers.get(arm)
@@ -332,6 +336,9 @@ class BeliefWorld:
                     changed = True
             if changed:
                 moved.append(arm)
+        for n, arm in anchor.items():
+            if arm in teleported:
+                self.physics.set_object_pose(n, compose_pose(self.physics.tip_pose(arm), local[n]))
         return moved
 
     # ------------------------------------------------------------------ prediction
