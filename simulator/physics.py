@@ -42,6 +42,7 @@ from pybullet_utils.bullet_client import BulletClient
 from forethought.architecture.interfaces import (
     ArmState,
     EmbodimentSpec,
+    GripperCommand,
     GripperState,
     ObjectObservation,
     ObjectSpec,
@@ -422,6 +423,22 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         self._send_gripper(arm)
         self._raw = None
         self._forget_velocities()
+
+    def set_gripper_force(self, arm: str, force: float) -> None:
+        """Keep the gripper's width and speed command but push with ``force`` (N).
+
+        For a belief taking up the squeeze its real gripper was given while
+        acting (a grip watch re-squeezing a heavier load than believed).
+        """
+        if arm not in self._grippers:
+            raise KeyError(f"arm '{arm}' has no gripper{did_you_mean(arm, self._grippers)}")
+        g = self._grippers[arm]
+        if not 0.0 < force <= g.spec.max_force:
+            raise ValueError(f"set_gripper_force('{arm}'): force {force} N outside "
+                             f"(0, {g.spec.max_force}] N")
+        c = self.arbitrator.grippers[arm]
+        self.arbitrator.grippers[arm] = GripperCommand(c.width, c.speed, float(force))
+        self._send_gripper(arm)
 
     def _measured_q(self, arm: str) -> np.ndarray:
         h = self._arms[arm]

@@ -57,6 +57,10 @@ JOINT_SYNC_EPS = 1e-4
 WIDTH_SYNC_EPS = 5e-4
 #: A gripper whose width changes slower than this (m/s) is at rest.
 WIDTH_REST_SPEED = 1e-3
+#: N: a holding gripper whose measured squeeze (effort) differs from the belief's
+#: by more than this takes the measured one. Sensor noise is tenths of a newton; a
+#: grip watch re-squeezing a load heavier than believed changes it by newtons.
+GRIP_SYNC_FORCE = 2.0
 #: N: an unplanned robot contact (simulator.contacts.RobotContact) this strong during a
 #: prediction is a collision: it is named in the predicted outcome's message, and a
 #: predicted success becomes a predicted failure.
@@ -300,7 +304,9 @@ class BeliefWorld:
         :data:`WIDTH_SYNC_EPS` m. A moving gripper keeps its command, which is
         the real one (the same skill code sent it), and catches up by itself;
         a holding gripper keeps its width (set by the object between the
-        fingers) and its grip force.
+        fingers) but takes up the measured squeeze when it differs from the
+        belief's by more than :data:`GRIP_SYNC_FORCE` (the real gripper was
+        re-squeezed for a load heavier than believed).
 
         Returns the arms whose joints or fingers were moved.
         """
@@ -326,6 +332,13 @@ class BeliefWorld:
                 changed = True
             g_state = state.grippers.get(arm)
             g_belief = current.grippers.get(arm)
+            if (g_state is not None and g_belief is not None and held.get(arm)
+                    and abs(g_state.velocity) < WIDTH_REST_SPEED
+                    and abs(g_state.effort - g_belief.effort) > GRIP_SYNC_FORCE):
+                spec = self.embodiment.gripper_of(arm)
+                self.physics.set_gripper_force(
+                    arm, min(max(float(g_state.effort), 1e-3), spec.max_force))
+                changed = True
             if (g_state is not None and g_belief is not None and not held.get(arm)
                     and abs(g_state.velocity) < WIDTH_REST_SPEED
                     and abs(g_belief.velocity) < WIDTH_REST_SPEED):
