@@ -362,3 +362,21 @@ def test_sync_robot_moves_an_object_in_two_hands_once() -> None:
     assert sorted(physics.teleports) == ["left", "right"]
     # Carried along by each hand in turn, the box moved 2 cm; it moves with the hands: 1 cm.
     np.testing.assert_allclose(physics.box.position, (0.01, 0.0, 0.5), atol=1e-12)
+
+
+def test_sync_robot_gives_a_holding_gripper_the_measured_squeeze(belief: BeliefWorld) -> None:
+    grasp_cube(belief)  # closed with 20 N
+    world = belief.physics
+    world.step(None, 30)  # fingers at rest on the cube
+    measured = world.read_state()
+    assert measured.grippers["arm"].effort == pytest.approx(20.0, abs=1.0)
+    measured.grippers["arm"].effort = 20.0 + 1.5  # noise-sized: left alone
+    assert belief.sync_robot(measured) == []
+    measured.grippers["arm"].effort = 32.0  # the real gripper was re-squeezed
+    assert belief.sync_robot(measured) == ["arm"]
+    assert world.arbitrator.grippers["arm"].force == 32.0  # width and speed kept
+    assert world.arbitrator.grippers["arm"].width == 0.0
+    world.step(None, 20)
+    # The fingers press harder (toward 32 N, at the pace the contact allows).
+    assert world.read_state().grippers["arm"].effort > 23.5
+    assert belief.held_objects() == {"arm": {"cube"}}

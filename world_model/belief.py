@@ -332,8 +332,9 @@ class BeliefWorld:
                 changed = True
             g_state = state.grippers.get(arm)
             g_belief = current.grippers.get(arm)
+            # (No rest test here: a finger blocked by the object it holds reads a
+            # joint velocity of millimetres per second in PyBullet while its width stays.)
             if (g_state is not None and g_belief is not None and held.get(arm)
-                    and abs(g_state.velocity) < WIDTH_REST_SPEED
                     and abs(g_state.effort - g_belief.effort) > GRIP_SYNC_FORCE):
                 spec = self.embodiment.gripper_of(arm)
                 self.physics.set_gripper_force(
