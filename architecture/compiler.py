@@ -462,6 +462,12 @@ def _check_substitution(
                 broken = True
         if "hand" in params and "hand" not in declared:
             del params["hand"]
+        for ps in spec.params:  # the step's choices (the state's skill may have other ones)
+            value = params.get(ps.name)
+            wrong = ps.choice_error(value) if isinstance(value, str) else None
+            if wrong is not None:
+                bad(f"step {i + 1} ({impl}): parameter '{ps.name}': {wrong}")
+                broken = True
         missing = [p.name for p in spec.params if p.required and p.name not in params]
         for name in missing:
             bad(f"step {i + 1} ({impl}) needs parameter '{name}', which the state does not give")

@@ -333,3 +333,38 @@ def test_substitution_steps_are_checked_too():
     assert prefix + ("step 2 (carry2) needs 2 arms (capability 'arms>=2'); embodiment 'robo' "
                      "has 1") in text
     assert prefix + "step 3 'graps' is not a registered skill (did you mean 'grasp'?)" in text
+
+
+def test_substitution_steps_take_only_their_parameters_choices():
+    """A step's value outside its spec's choices (mapped, or the state's by name) is located."""
+    import dataclasses
+
+    choosy = SkillSpec("grasp", "", (ParamSpec("hand", "hand", default="primary"),
+                                     ParamSpec("grasp", "str", "", "auto",
+                                               choices=("auto", "top", "side"))),
+                       needs=frozenset({"arms>=1", "tactile"}))
+    loose = SkillSpec("handover", "", (ParamSpec("hand", "hand", default="primary"),
+                                       ParamSpec("grasp", "str", "", "")),
+                      needs=frozenset({"arms>=2"}))
+    specs = {**TWO_ARM, "grasp": choosy, "handover": loose}
+    state = dataclasses.replace(action("a", "handover", 9, success="done"),
+                                params={"hand": "primary", "grasp": "diagonal"})
+    t = task([state, final("done", "success")])
+    embodiment = dataclasses.replace(
+        one_arm_with_substitution(("grasp", "grasp")),
+        substitution_params={"handover": ({}, {"grasp": "sid"})})
+    problems, _ = check(t, embodiment, specs)
+    prefix = "t.xml:9:5: state 'a' (handover, substituted by grasp -> grasp on 'robo'): "
+    problems_sorted = sorted(str(p) for p in problems)
+    assert problems_sorted == [
+        prefix + "step 1 (grasp): parameter 'grasp': 'diagonal' is not one of its values: "
+                 "auto, top, side",
+        prefix + "step 2 (grasp): parameter 'grasp': 'sid' is not one of its values: auto, "
+                 "top, side (did you mean 'side'?)"]
+    # The state's own value fits; the embodiment's mapped one still does not.
+    fine = task([dataclasses.replace(state, params={"hand": "primary", "grasp": "top"}),
+                 final("done", "success")])
+    assert [str(p) for p in check(fine, embodiment, specs)[0]] == [problems_sorted[1]]
+    mapped = dataclasses.replace(embodiment,
+                                 substitution_params={"handover": ({}, {"grasp": "side"})})
+    assert check(fine, mapped, specs)[0] == []

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from skills_support import panda
@@ -14,6 +16,7 @@ from forethought.architecture.interfaces import (
     RobotCommand,
     SceneSpec,
 )
+from forethought.architecture.interfaces.errors import SkillError
 from forethought.architecture.interfaces.mock_robot import MockRobot
 from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
@@ -93,9 +96,14 @@ def test_reach_and_grasp_say_when_no_grasp_fits(emb, kin):
 
 def test_a_bad_grasp_choice_and_a_hand_at_no_grasp(emb, kin):
     world = scene_world(POST)
-    res = run_skill(make(emb, kin, world, "reach", target="post", grasp="topp"), MockRobot(emb))
-    assert res.outcome == "failure"
-    assert "grasp 'topp': expected one of auto, top, side (did you mean 'top'?)" in res.message
+    # The spec's choices: a value outside them never reaches a run (the loader rejects it at
+    # its line; Params, built for any run, too).
+    for name, target in (("reach", "target"), ("haptic_grasp", "object")):
+        with pytest.raises(SkillError, match=re.escape(
+                "parameter 'grasp': 'topp' is not one of its values: auto, top, side (did you "
+                "mean 'top'?)")) as raised:
+            make(emb, kin, world, name, **{target: "post"}, grasp="topp")
+        assert raised.value.skill == name
     # At home the hand holds no grasp of the post: 'top' refuses, 'auto' closes as v1 did.
     res = run_skill(make(emb, kin, world, "haptic_grasp", object="post", grasp="top"),
                     MockRobot(emb, object_width=0.04))

@@ -226,6 +226,70 @@ def test_integer_parameter_and_range_limits():
     assert task.state("release").params["n"] == 3
 
 
+def test_a_parameter_with_choices_takes_only_those_and_all_wrong_ones_are_reported():
+    # reach and haptic_grasp declare grasp = auto | top | side (their specs' choices).
+    assert SPECS["reach"].param("grasp").choices == ("auto", "top", "side")
+    assert SPECS["haptic_grasp"].param("grasp").choices == ("auto", "top", "side")
+    text = mutate('<param name="offset" value="0 0 0.12"/>',
+                  '<param name="offset" value="0 0 0.12"/>\n        '
+                  '<param name="grasp" value="sidee"/>')
+    text = mutate('<param name="object" value="cube"/>\n        <on outcome="success" '
+                  'goto="picked"/>', '<param name="object" value="cube"/>\n        '
+                  '<param name="grasp" value="Top"/>\n        <on outcome="success" '
+                  'goto="picked"/>', text)
+    text = mutate('<param name="offset" value="0 0 0.2"/>',
+                  '<param name="offset" value="0 0 0.2"/>\n      '
+                  '<param name="grasp" value="diagonal"/>', text)
+    diags = errors_of(text)
+    assert len(diags) == 3, "\n".join(map(str, diags))
+    for snippet, skill, tail in [
+            ('value="sidee"', "reach", " (did you mean 'side'?)"),
+            ('value="Top"', "haptic_grasp", " (did you mean 'top'?)"),
+            ('value="diagonal"', "reach", "")]:
+        value = snippet.split('"')[1]
+        d = only(diags, f"'{value}'")
+        assert_at(d, text, snippet)
+        state = {"sidee": "approach", "Top": "grasp", "diagonal": "carry"}[value]
+        assert d.message == (f"state '{state}': parameter 'grasp' of skill '{skill}': "
+                             f"'{value}' is not one of its values: auto, top, side{tail}"), d
+    # Each choice loads, and the default is the first.
+    for value in ("auto", "top", "side"):
+        ok = mutate('<param name="offset" value="0 0 0.12"/>',
+                    f'<param name="offset" value="0 0 0.12"/><param name="grasp" '
+                    f'value="{value}"/>')
+        states = dict(parse_task_bytes(ok.encode(), FILE, SPECS).walk())
+        assert states["pick/approach"].params["grasp"] == value
+    states = dict(parse_task_bytes(PICK.encode(), FILE, SPECS).walk())
+    assert states["pick/grasp"].params["grasp"] == "auto"
+
+
+def test_validate_exits_2_on_a_value_outside_the_choices(tmp_path: Path, capsys):
+    from forethought.architecture.cli import main
+
+    text = mutate('<param name="object" value="cube"/>\n        <on outcome="success" '
+                  'goto="picked"/>', '<param name="object" value="cube"/>\n        '
+                  '<param name="grasp" value="sideways"/>\n        <on outcome="success" '
+                  'goto="picked"/>')
+    path = tmp_path / "task.xml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["validate", str(path)]) == 2
+    line, col = start_tag_pos(text, 'value="sideways"')
+    assert capsys.readouterr().err.strip() == (
+        f"{path}:{line}:{col}: state 'grasp': parameter 'grasp' of skill 'haptic_grasp': "
+        "'sideways' is not one of its values: auto, top, side (did you mean 'side'?)")
+
+
+def test_choices_are_checked_where_a_spec_declares_them():
+    with pytest.raises(ValueError, match="parameter 'mode': choices: expected only on type "
+                                         "'str', got type 'float'"):
+        ParamSpec("mode", "float", "", 1.0, choices=("a",))
+    with pytest.raises(ValueError, match="parameter 'mode': default: expected one of a, b, "
+                                         "got 'c'"):
+        ParamSpec("mode", "str", "", "c", choices=("a", "b"))
+    with pytest.raises(ValueError, match="expected distinct non-empty strings"):
+        ParamSpec("mode", "str", "", "a", choices=("a", "a"))
+
+
 def test_duplicate_parameter():
     text = mutate('<param name="height" value="0.15"/>',
                   '<param name="height" value="0.15"/><param name="height" value="0.2"/>')

@@ -49,6 +49,10 @@ class ParamSpec:
     ``type`` names how the XML value is parsed: ``object``/``marker`` are names
     of scene entries, ``target`` is the name of either, ``hand`` is a hand
     role, ``vec3`` is three floats separated by spaces.
+
+    ``choices`` lists every value a ``str`` parameter may take (for example a
+    grasp: ``("auto", "top", "side")``); the task loader rejects any other
+    value at its file, line and column, and docs list them. Empty: any string.
     """
 
     name: str
@@ -58,10 +62,32 @@ class ParamSpec:
     doc: str = ""
     minimum: float | None = None
     maximum: float | None = None
+    choices: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.choices:
+            return
+        if self.type != "str":
+            raise ValueError(f"parameter '{self.name}': choices: expected only on type 'str', "
+                             f"got type '{self.type}'")
+        if not all(isinstance(c, str) and c for c in self.choices) or \
+                len(set(self.choices)) != len(self.choices):
+            raise ValueError(f"parameter '{self.name}': choices: expected distinct non-empty "
+                             f"strings, got {self.choices!r}")
+        if not self.required and self.default not in self.choices:
+            raise ValueError(f"parameter '{self.name}': default: expected one of "
+                             f"{', '.join(self.choices)}, got {self.default!r}")
 
     @property
     def required(self) -> bool:
         return self.default is REQUIRED
+
+    def choice_error(self, value: str) -> str | None:
+        """Why ``value`` is not one of :attr:`choices` (with a "did you mean"), or None."""
+        if not self.choices or value in self.choices:
+            return None
+        return (f"'{value}' is not one of its values: {', '.join(self.choices)}"
+                f"{did_you_mean(value, self.choices)}")
 
 
 @dataclass(frozen=True)
@@ -240,6 +266,9 @@ def _typed(spec: SkillSpec, p: ParamSpec, value: Any) -> Any:
         return v
     if not isinstance(value, str):
         raise bad("a name")
+    wrong = p.choice_error(value)
+    if wrong is not None:
+        raise SkillError(f"parameter '{p.name}': {wrong}", skill=spec.name)
     return value
 
 

@@ -329,6 +329,10 @@ class _Builder(Reader):
         if ps.type in ("object", "marker", "target", "hand"):
             ok = self._check_name(p, sid, ps.name, ps.type, value, spec=spec)
             return value if ok else FAILED
+        if ps.choices and value not in ps.choices:
+            self.error(p, f"{where}: '{short(value)}' is not one of its values: "
+                       f"{', '.join(ps.choices)}{did_you_mean(value, ps.choices)}")
+            return FAILED
         if ps.type in ("float", "int"):
             if ps.minimum is not None and value < ps.minimum:
                 self.error(p, f"{where} is {value:g}{unit}, below its minimum "

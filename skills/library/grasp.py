@@ -84,7 +84,7 @@ again, is the ``release`` skill. The arm gets a command only while centring
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -96,7 +96,6 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
-from forethought.architecture.interfaces.errors import did_you_mean
 from forethought.architecture.interfaces.geometry import object_half_extents
 from forethought.skills.base import Done, Skill
 from forethought.skills.centring import centring_shift, finger_sides
@@ -109,7 +108,7 @@ from forethought.skills.grasp_choice import (
     gripper_geometry,
     no_fit_reason,
 )
-from forethought.skills.grasp_planner import Grasp
+from forethought.skills.grasp_planner import ApproachChoice, Grasp
 from forethought.skills.grip_force import SAFETY, Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.planning import max_step
 from forethought.skills.ports import HAND_PARAM
@@ -169,7 +168,8 @@ class HapticGrasp(Skill):
             ParamSpec("contact_force", "float", "N", 1.0,
                       "per-finger tactile threshold that means contact", minimum=0.0),
             ParamSpec("grasp", "str", "", "auto", "which grasp of the object the hand holds: "
-                      "'auto', 'top' or 'side' (as the reach that brought it there)"),
+                      "'auto', 'top' or 'side' (as the reach that brought it there)",
+                      choices=GRASP_CHOICES),
             ParamSpec("safety", "float", "", SAFETY, "factor on the friction-cone minimum "
                       "squeeze", minimum=1.0),
             ParamSpec("carry_acceleration", "float", "m/s^2", CARRY_ACCELERATION,
@@ -197,13 +197,10 @@ class HapticGrasp(Skill):
     def _choose(self, state: RobotState) -> None:
         """The grasp the hand holds (``self.grasp``), or ``self.error`` saying why none fits."""
         ctx, p = self.ctx, self.params
-        choice: str = p.grasp
+        # One of GRASP_CHOICES: the spec's choices, which Params checked.
+        choice = cast(ApproachChoice, p.grasp)
         self.grasp: Grasp | None = None
         self.error: str | None = None
-        if choice not in GRASP_CHOICES:
-            self.error = (f"{ctx.path}: haptic_grasp: grasp '{choice}': expected one of "
-                          f"{', '.join(GRASP_CHOICES)}{did_you_mean(choice, GRASP_CHOICES)}")
-            return
         name: str = p.object
         try:
             belief = ctx.world.object(name)

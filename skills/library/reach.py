@@ -71,7 +71,7 @@ opening would drop the object).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -85,7 +85,6 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
-from forethought.architecture.interfaces.errors import did_you_mean
 from forethought.architecture.interfaces.geometry import object_half_extents
 from forethought.skills.approach import ReachPlan, plan_reach
 from forethought.skills.base import Done, Skill
@@ -98,7 +97,7 @@ from forethought.skills.collision import (
 from forethought.skills.commanders import Chain, hold
 from forethought.skills.context import arm_kinematics, gripper_of, lookup_target
 from forethought.skills.grasp_choice import GRASP_CHOICES, choose_grasp, rotate_z
-from forethought.skills.grasp_planner import Grasp
+from forethought.skills.grasp_planner import ApproachChoice, Grasp
 from forethought.skills.held import with_held_object
 from forethought.skills.kinematics import tip_error
 from forethought.skills.planning import TABLE_MARGIN
@@ -151,7 +150,8 @@ class Reach(Skill):
             ParamSpec("yaw", "float", "rad", 0.0, "gripper yaw about world z, added to the "
                       "planned grasp's (object) or the marker's yaw"),
             ParamSpec("grasp", "str", "", "auto", "which grasp of an object target: 'auto' "
-                      "(top if one is reachable, else side), 'top' or 'side'"),
+                      "(top if one is reachable, else side), 'top' or 'side'",
+                      choices=GRASP_CHOICES),
             ParamSpec("duration", "float", "s", 2.0, "minimum-jerk movement time (seed 000 "
                       "eq. 4)", minimum=0.1),
             ParamSpec("guarded", "bool", "", False, "stop with outcome 'contact' when the "
@@ -186,11 +186,8 @@ class Reach(Skill):
         target, yaw_t, belief = lookup_target(ctx.world, name)
         if belief is None:
             return target + p.offset, grasp_rotation(yaw_t + p.yaw)
-        choice: str = p.grasp
-        if choice not in GRASP_CHOICES:
-            self.error = (f"{ctx.path}: reach: grasp '{choice}': expected one of "
-                          f"{', '.join(GRASP_CHOICES)}{did_you_mean(choice, GRASP_CHOICES)}")
-            return None
+        # One of GRASP_CHOICES: the spec's choices, which Params checked.
+        choice = cast(ApproachChoice, p.grasp)
         try:
             gripper = gripper_of(ctx)
         except KeyError:
