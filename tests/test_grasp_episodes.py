@@ -54,15 +54,6 @@ def far_panda(tmp_path: Path) -> Path:
     return far_panda_config(tmp_path)
 
 
-#: Cells whose only surprise is still a wrist force at the grasp on the WSG-50 (issue 7,
-#: open): the WSG-50's coupled fingers squeeze one pad about 3 N harder than the other
-#: (a sideways strain on the can) and the post's pads still press it onto the table
-#: (observed z -8.9 N against -14.8 N predicted); both are within a newton of the tolerance.
-KNOWN_GRASP_FORCE = {
-    ("can", "iiwa_wsg50"): "sideways strain of the WSG-50's unequal pads at the grasp",
-    ("post", "iiwa_wsg50"): "the post's pads press it onto the table at the grasp",
-}
-
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "iiwa_wsg50", "panda_far"])
 @pytest.mark.parametrize("name", sorted(OBJECTS))
@@ -75,10 +66,5 @@ def test_pick_and_place_of_an_object_people_have(tmp_path: Path, name: str, robo
     # Every state did what its prediction said (no outcome surprise).
     assert all(s.predicted in (None, s.actual) for s in result.states), \
         [(s.path, s.predicted, s.actual) for s in result.states]
-    assert not [s for s in result.surprises if s.level >= 2]
-    if (result.surprises and (name, robot) in KNOWN_GRASP_FORCE
-            and all(s.state.endswith("grasp") and s.channel.startswith("wrist_force")
-                    for s in result.surprises)):
-        pytest.xfail(f"{KNOWN_GRASP_FORCE[(name, robot)]}: "
-                     f"{[s.message for s in result.surprises]}")
+    # Nominal: nothing differs but sensor noise, so nothing may surprise.
     assert not result.surprises, [s.message for s in result.surprises]

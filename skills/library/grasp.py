@@ -58,14 +58,18 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    the command is corrected by half the difference (within half the squeeze
    and the limit), from 0.1 s after every finger touched (the step settles).
    ``success`` after 0.3 s with every finger above half the squeeze.
-2b. **Yield vertically** (after the squeeze settled): when the wrist's vertical
-   force differs from the free hand's (read while closing) by more than 3 N,
-   the squeeze locked a vertical preload between pads and table; the hand
-   moves up (or down) until it no longer does (at most 5 mm, 0.5 s;
-   :meth:`HapticGrasp._yield_step`), so that the arm carries the hand's weight
-   as a prediction without the lock expects (issue 7's nominal wrist-force
-   surprise at the grasp of a post on dual_panda, 2.3 N observed, 9.0 N
-   predicted).
+2b. **Take up the weight** (after the squeeze settled): like the loading phase
+   of a human grasp, the hand moves along world z until the wrist's vertical
+   force is :data:`YIELD_CARRY` (half) of the believed weight below the free
+   hand's (read while closing), at most 5 mm and 0.5 s
+   (:meth:`HapticGrasp._yield_step`): a vertical preload the squeeze locked
+   between pads and table (pads pressing a tall object onto the table) and
+   the sideways strain the table's friction held with it are let go, and the
+   grasp ends in the same state whether or not one formed, on the robot as in
+   the prediction (issue 7's nominal wrist-force surprises at the grasp: a
+   post on dual_panda, 2.3 N observed, 9.0 N predicted; a can on the Panda
+   and a post and a can on the WSG-50, 4-6 N apart, where a 3 N band for
+   starting the yield split prediction and robot).
 3. ``failure``: the width falls below the closed width + 2 mm with no contact
    ("closed on nothing"); no contact within the closing time plus 2 s; one
    finger only for 1 s of squeezing (the object does not come to the middle:
@@ -74,7 +78,8 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
 Signals: ``grasp_width`` (m), ``grip_force`` (mean tactile reading at the end,
 N), ``squeeze`` (the commanded squeeze, N per finger), ``squeeze_needed``
 (the friction-cone minimum, N per finger) and ``centring`` (how far the hand
-moved in step 1b, m) and ``yield`` (step 2b, m; the last four recorded).
+moved in step 1b, m) and ``yield`` (how far the hand rose in step 2b, m; the last
+four recorded).
 
 The parameter ``force`` keeps its shipped name (task format v1): it is the
 least squeeze, which the object's need raises. The seed's last step, opening
@@ -96,7 +101,7 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
-from forethought.architecture.interfaces.geometry import object_half_extents
+from forethought.architecture.interfaces.geometry import GRAVITY, object_half_extents
 from forethought.skills.base import Done, Skill
 from forethought.skills.centring import centring_shift, finger_sides
 from forethought.skills.commanders import CartesianLine
@@ -137,12 +142,16 @@ REGULATION_DELAY = 0.1
 #: the travel (m) allowed beyond the largest offset the grasp's opening leaves.
 FOLLOW_SPEED = 0.01
 FOLLOW_SLACK = 0.002
-#: Vertical yield (step 2b): the wrist's vertical force may differ from the free hand's by
-#: this much (N) at success; the hand moves up or down at YIELD_GAIN (m/s per N) of the
-#: difference, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most YIELD_TRAVEL (m)
-#: and YIELD_TIME (s).
-#: FREE_PERIODS readings of the closing hand (before contact) give the free hand's force.
-YIELD_BAND = 3.0
+#: Vertical yield (step 2b). The hand is free of a locked vertical preload when its wrist's
+#: vertical force, less the free hand's (the median of FREE_PERIODS readings while closing),
+#: lies between the object resting (0) and hanging (minus its believed weight); the yield
+#: moves it to YIELD_CARRY of the believed weight carried. It starts when the difference is
+#: YIELD_BAND (N) above the free hand (the pads press the object onto the table) or below
+#: the whole believed weight; the hand moves up or down at YIELD_GAIN (m/s per N) of its
+#: distance to the target, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most
+#: YIELD_TRAVEL (m) and YIELD_TIME (s).
+YIELD_CARRY = 0.5
+YIELD_BAND = 0.5
 YIELD_GAIN = 0.0005
 YIELD_SPEED = 0.003
 YIELD_MIN_SPEED = 0.0005
@@ -155,6 +164,10 @@ CARRY_ACCELERATION = 3.0
 
 class HapticGrasp(Skill):
     """Close on an object until a finger feels it, then squeeze what it needs (module docstring)."""
+
+    #: The share of the object's believed weight this hand carries once it is lifted (step
+    #: 2b's target); a hand of two that share the load may set 0.5.
+    load_share = 1.0
 
     spec = SkillSpec(
         name="haptic_grasp",
@@ -187,8 +200,8 @@ class HapticGrasp(Skill):
             SignalSpec("centring", "recorded", "m",
                        "how far the hand moved toward the first finger's contact"),
             SignalSpec("yield", "recorded", "m",
-                       "how far the hand moved up (+) or down to free the object's "
-                       "vertical preload after the squeeze"),
+                       "how far the hand moved up (+) or down after the squeeze to take up "
+                       "half the object's believed weight"),
         ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
         timeout=10.0,
@@ -259,6 +272,10 @@ class HapticGrasp(Skill):
             self.need = Squeeze(0.0, self.closing_force, g.max_force, True)
             self.error = self.error or f"{self.ctx.path}: haptic_grasp: {e.args[0]}"
         self.squeeze = self.need.commanded
+        try:  # N, this hand's share of the believed weight (step 2b)
+            self.weight = self.load_share * self.ctx.world.object(p.object).mass * GRAVITY
+        except KeyError:
+            self.weight = 0.0  # the skill fails at once (self.error says why)
         self.command_force = self.squeeze
         if not self.need.holds and self.error is None:
             self.error = (f"{self.ctx.path}: haptic_grasp: cannot hold '{p.object}': "
@@ -395,8 +412,8 @@ class HapticGrasp(Skill):
                     self._command(self.command_force).grippers))
             centred = (f", hand centred {self.centred * 1000:.1f} mm on the first contact"
                        if self.centred > 0.0 else "")
-            yielded = (f", hand yielded {self.yielded * 1000:+.1f} mm to the free hand's "
-                       f"wrist force" if self.yielded != 0.0 else "")
+            yielded = (f", hand moved {self.yielded * 1000:+.1f} mm to take up the object's "
+                       f"weight" if self.yielded != 0.0 else "")
             return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm, "
                                    f"squeeze {self.squeeze:.1f} N per finger (needs "
                                    f"{self.need.needed:.2f} N){centred}{yielded}")
@@ -411,36 +428,51 @@ class HapticGrasp(Skill):
 
         The squeeze can lock a vertical preload between pads and table (a tall
         object that tipped against a pad is pressed onto the table by the pad's
-        friction): the arm then carries less (or more) of the hand's weight
-        than a free hand. The hand moves along world z toward the free hand's
-        wrist force (median of the last :data:`FREE_PERIODS` readings while
-        closing), proportionally to the difference, until it is within
-        :data:`YIELD_BAND` (at once when no preload is locked) or beyond it the
-        other way: the contacts are stiff, and 0.3 mm up turned a 4.4 N preload
-        on a 0.2 kg post into the post hanging in the grip (2 N the other way,
-        issue 7's friction lock, post on dual_panda seed 3); chasing the band
-        from there only rocks it between the two.
+        friction; a can pushed by the first finger is held down where the pads
+        met it): the arm then carries less of the hand's weight than a free
+        hand, and the table's friction holds the object off the pads' middle
+        (a sideways strain on the wrist). Where the squeeze ends in that state
+        depends on how the pads met the object, which a vision error changes,
+        and stiff contacts make a fraction of a millimetre the whole way from
+        a few newtons of preload to the object hanging in the grip. A yield
+        only beyond a band (3 N before) then made the prediction and the robot
+        end on different sides of it (issue 7's nominal wrist-force surprises:
+        3.3 N predicted and yielded, 2.7-2.9 N on the robot and not, for a can
+        on the Panda and a post on the WSG-50, 4-6 N apart with the sideways
+        strain). So the hand always ends in one state that does not depend on
+        how the squeeze began, with or without a preload: like the loading
+        phase of a human grasp, it takes up the object's weight. It moves
+        along world z until it carries :data:`YIELD_CARRY` of the object's
+        believed weight (:attr:`load_share` of it, this hand's share), where
+        neither the table's friction nor the pads' lock holds a strain, and
+        stops at the first reading past that (the object may hang by then: the
+        grip holds it, the squeeze is sized for its weight). It starts unless
+        the wrist is within :data:`YIELD_BAND` (the wrist's noise floor) of
+        that target or already carries more, up to the whole believed weight
+        (hanging); beyond that it moves down.
         """
         if not self.free_fz:
             return None
         arm = self.ctx.arm
         error = float(wrist_force(state, arm)[2]) - float(np.median(self.free_fz))
+        target = -YIELD_CARRY * self.weight
         if self.yield_line is None:
-            if abs(error) <= YIELD_BAND:
+            if -self.weight - YIELD_BAND <= error <= target + YIELD_BAND:
                 return None
             kin = arm_kinematics(self.ctx)
             q = np.asarray(state.arms[arm].q, dtype=float)
             self.yield_from = kin.fk(q)[0]
             self.yield_start = state.time
-            self.yield_sign = 1.0 if error > 0.0 else -1.0
+            self.yield_sign = 1.0 if error > target else -1.0
             self.yield_line = CartesianLine(arm, kin, q, self.yield_from, 1.0,
                                             self.ctx.control_dt, max_step(self.ctx, kin))
-        elif (self.yield_sign * error <= YIELD_BAND or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
+        elif (self.yield_sign * (error - target) <= 0.0
+              or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
               or state.time - self.yield_start >= YIELD_TIME - 1e-9):
             return None
-        # The object pushes the hand up (error > 0): the hand presses it down; move up.
-        speed = self.yield_sign * float(np.clip(YIELD_GAIN * abs(error), YIELD_MIN_SPEED,
-                                                YIELD_SPEED))
+        # The object pushes the hand up (error > target): the hand presses it down; move up.
+        speed = self.yield_sign * float(np.clip(YIELD_GAIN * abs(error - target),
+                                                YIELD_MIN_SPEED, YIELD_SPEED))
         self.yielded = float(np.clip(self.yielded + speed * self.ctx.control_dt,
                                      -YIELD_TRAVEL, YIELD_TRAVEL))
         return self.yield_line.toward(self.yield_from + np.array([0.0, 0.0, self.yielded]))
