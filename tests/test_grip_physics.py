@@ -30,6 +30,7 @@ from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.skills import registry
 from forethought.skills.base import SkillContext, run_skill
 from forethought.skills.kinematics import kinematics_for
+from forethought.skills.library import grasp
 
 physics = pytest.importorskip("forethought.simulator.physics")
 
@@ -95,9 +96,22 @@ def test_a_heavy_box_grasped_off_centre_is_held(emb, seed):
     with physics.PhysicsWorld(emb, scene) as world:
         run = runner(emb, scene, world)
         z0 = world.object_pose("obj").position[2]
-        res = pick(run, offset=(off[0], off[1], dz))
+        high = (off[0], off[1], dz + 0.12)
+        assert run("reach", target="obj", offset=high).outcome == "success"
+        res = run("reach", target="obj", offset=(off[0], off[1], dz), duration=1.0)
+        assert res.outcome == "success", res.message
+        free = float(world.read_state().arms["arm"].wrist_wrench[2])  # N, the free hand
+        res = run("haptic_grasp", object="obj")
         assert res.outcome == "success", res.message
         assert res.signals["squeeze"] >= res.signals["squeeze_needed"] * 2.0 - 1e-9
+        # The loading phase: the hand took up about half the weight, whatever preload the
+        # squeeze locked (the wrist reads the hand's weight plus what it carries, downward),
+        # and no more than the whole weight; the object did not leave the table for it.
+        carried = free - float(world.read_state().arms["arm"].wrist_wrench[2])
+        weight = heavy.mass * GRAVITY
+        assert grasp.YIELD_CARRY * weight - grasp.YIELD_BAND - 0.6 <= carried <= weight + 0.6, \
+            (carried, weight, res.message)
+        assert abs(world.object_pose("obj").position[2] - z0) < 0.002
         res = run("lift", object="obj")
         assert res.outcome == "success", res.message
         assert world.object_pose("obj").position[2] - z0 > 0.12, "the object rose with the hand"

@@ -142,14 +142,14 @@ REGULATION_DELAY = 0.1
 #: the travel (m) allowed beyond the largest offset the grasp's opening leaves.
 FOLLOW_SPEED = 0.01
 FOLLOW_SLACK = 0.002
-#: Vertical yield (step 2b). The hand is free of a locked vertical preload when its wrist's
-#: vertical force, less the free hand's (the median of FREE_PERIODS readings while closing),
-#: lies between the object resting (0) and hanging (minus its believed weight); the yield
-#: moves it to YIELD_CARRY of the believed weight carried. It starts when the difference is
-#: YIELD_BAND (N) above the free hand (the pads press the object onto the table) or below
-#: the whole believed weight; the hand moves up or down at YIELD_GAIN (m/s per N) of its
-#: distance to the target, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most
-#: YIELD_TRAVEL (m) and YIELD_TIME (s).
+#: Taking up the weight (step 2b). The difference of the wrist's vertical force and the free
+#: hand's (the median of FREE_PERIODS readings while closing) goes to minus YIELD_CARRY of
+#: the believed weight (the hand carries half of it; 0 is the object resting with no preload,
+#: minus the whole weight the object hanging). The hand moves unless the difference is at
+#: most YIELD_BAND (N, the wrist's noise floor) above that target and at least the whole
+#: weight less YIELD_BAND; it moves up or down at YIELD_GAIN (m/s per N) of its distance
+#: to the target, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most YIELD_TRAVEL
+#: (m) and YIELD_TIME (s), and stops at the first reading past the target.
 YIELD_CARRY = 0.5
 YIELD_BAND = 0.5
 YIELD_GAIN = 0.0005
