@@ -59,7 +59,7 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    and the limit), from 0.1 s after every finger touched (the step settles).
    ``success`` after 0.3 s with every finger above half the squeeze.
 2b. **Take up the weight** (after the squeeze settled): like the loading phase
-   of a human grasp, the hand moves along world z until the wrist's vertical
+   of a human grasp, the hand moves up along world z until the wrist's vertical
    force is :data:`YIELD_CARRY` (half) of the believed weight below the free
    hand's (read while closing), at most 5 mm and 0.5 s
    (:meth:`HapticGrasp._yield_step`): a vertical preload the squeeze locked
@@ -145,11 +145,10 @@ FOLLOW_SLACK = 0.002
 #: Taking up the weight (step 2b). The difference of the wrist's vertical force and the free
 #: hand's (the median of FREE_PERIODS readings while closing) goes to minus YIELD_CARRY of
 #: the believed weight (the hand carries half of it; 0 is the object resting with no preload,
-#: minus the whole weight the object hanging). The hand moves unless the difference is at
-#: most YIELD_BAND (N, the wrist's noise floor) above that target and at least the whole
-#: weight less YIELD_BAND; it moves up or down at YIELD_GAIN (m/s per N) of its distance
-#: to the target, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most YIELD_TRAVEL
-#: (m) and YIELD_TIME (s), and stops at the first reading past the target.
+#: minus the whole weight the object hanging). The hand moves up unless the difference is
+#: at most YIELD_BAND (N, the wrist's noise floor) above that target, at YIELD_GAIN (m/s
+#: per N) of its distance to the target, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for
+#: at most YIELD_TRAVEL (m) and YIELD_TIME (s), and stops at the first reading past it.
 YIELD_CARRY = 0.5
 YIELD_BAND = 0.5
 YIELD_GAIN = 0.0005
@@ -200,8 +199,8 @@ class HapticGrasp(Skill):
             SignalSpec("centring", "recorded", "m",
                        "how far the hand moved toward the first finger's contact"),
             SignalSpec("yield", "recorded", "m",
-                       "how far the hand moved up (+) or down after the squeeze to take up "
-                       "half the object's believed weight"),
+                       "how far the hand rose after the squeeze to take up half the "
+                       "object's believed weight"),
         ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
         timeout=10.0,
@@ -263,7 +262,6 @@ class HapticGrasp(Skill):
         self.yielded = 0.0  # m, the hand's vertical yield (step 2b)
         self.yield_start = 0.0
         self.yield_from = np.zeros(3)
-        self.yield_sign = 1.0
         # _choose set self.error if no grasp fits or the hand holds none it was asked for;
         # that reason comes first.
         try:
@@ -448,8 +446,11 @@ class HapticGrasp(Skill):
         stops at the first reading past that (the object may hang by then: the
         grip holds it, the squeeze is sized for its weight). It starts unless
         the wrist is within :data:`YIELD_BAND` (the wrist's noise floor) of
-        that target or already carries more, up to the whole believed weight
-        (hanging); beyond that it moves down.
+        that target or already carries more. It never moves down: by statics
+        the hand carries at most the object's weight (the table only pushes),
+        so carrying more means a heavier object than believed, and moving
+        down then pressed a 1 kg post believed 0.2 kg onto the table with
+        43 N after 0.1 mm (heavy_object, post on panda seed 1).
         """
         if not self.free_fz:
             return None
@@ -457,24 +458,21 @@ class HapticGrasp(Skill):
         error = float(wrist_force(state, arm)[2]) - float(np.median(self.free_fz))
         target = -YIELD_CARRY * self.weight
         if self.yield_line is None:
-            if -self.weight - YIELD_BAND <= error <= target + YIELD_BAND:
-                return None
+            if error <= target + YIELD_BAND:
+                return None  # no preload, or the hand carries as much already
             kin = arm_kinematics(self.ctx)
             q = np.asarray(state.arms[arm].q, dtype=float)
             self.yield_from = kin.fk(q)[0]
             self.yield_start = state.time
-            self.yield_sign = 1.0 if error > target else -1.0
             self.yield_line = CartesianLine(arm, kin, q, self.yield_from, 1.0,
                                             self.ctx.control_dt, max_step(self.ctx, kin))
-        elif (self.yield_sign * (error - target) <= 0.0
+        elif (error <= target
               or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
               or state.time - self.yield_start >= YIELD_TIME - 1e-9):
             return None
-        # The object pushes the hand up (error > target): the hand presses it down; move up.
-        speed = self.yield_sign * float(np.clip(YIELD_GAIN * abs(error - target),
-                                                YIELD_MIN_SPEED, YIELD_SPEED))
-        self.yielded = float(np.clip(self.yielded + speed * self.ctx.control_dt,
-                                     -YIELD_TRAVEL, YIELD_TRAVEL))
+        # The hand carries less than the target (or the object pushes it up): move up.
+        speed = float(np.clip(YIELD_GAIN * (error - target), YIELD_MIN_SPEED, YIELD_SPEED))
+        self.yielded = min(self.yielded + speed * self.ctx.control_dt, YIELD_TRAVEL)
         return self.yield_line.toward(self.yield_from + np.array([0.0, 0.0, self.yielded]))
 
     def _regulate(self, touch: np.ndarray) -> None:
