@@ -58,14 +58,18 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
    the command is corrected by half the difference (within half the squeeze
    and the limit), from 0.1 s after every finger touched (the step settles).
    ``success`` after 0.3 s with every finger above half the squeeze.
-2b. **Yield vertically** (after the squeeze settled): when the wrist's vertical
-   force differs from the free hand's (read while closing) by more than 3 N,
-   the squeeze locked a vertical preload between pads and table; the hand
-   moves up (or down) until it no longer does (at most 5 mm, 0.5 s;
-   :meth:`HapticGrasp._yield_step`), so that the arm carries the hand's weight
-   as a prediction without the lock expects (issue 7's nominal wrist-force
-   surprise at the grasp of a post on dual_panda, 2.3 N observed, 9.0 N
-   predicted).
+2b. **Take up the weight** (after the squeeze settled): like the loading phase
+   of a human grasp, the hand moves up along world z until the wrist's vertical
+   force is :data:`YIELD_CARRY` (half) of the believed weight below the free
+   hand's (read while closing), at most 5 mm and 0.5 s
+   (:meth:`HapticGrasp._yield_step`): a vertical preload the squeeze locked
+   between pads and table (pads pressing a tall object onto the table) and
+   the sideways strain the table's friction held with it are let go, and the
+   grasp ends in the same state whether or not one formed, on the robot as in
+   the prediction (issue 7's nominal wrist-force surprises at the grasp: a
+   post on dual_panda, 2.3 N observed, 9.0 N predicted; a can on the Panda
+   and a post and a can on the WSG-50, 4-6 N apart, where a 3 N band for
+   starting the yield split prediction and robot).
 3. ``failure``: the width falls below the closed width + 2 mm with no contact
    ("closed on nothing"); no contact within the closing time plus 2 s; one
    finger only for 1 s of squeezing (the object does not come to the middle:
@@ -74,7 +78,8 @@ grip force is chosen from the object (seed 001 §III-B, :mod:`skills.grip_force`
 Signals: ``grasp_width`` (m), ``grip_force`` (mean tactile reading at the end,
 N), ``squeeze`` (the commanded squeeze, N per finger), ``squeeze_needed``
 (the friction-cone minimum, N per finger) and ``centring`` (how far the hand
-moved in step 1b, m) and ``yield`` (step 2b, m; the last four recorded).
+moved in step 1b, m) and ``yield`` (how far the hand rose in step 2b, m; the last
+four recorded).
 
 The parameter ``force`` keeps its shipped name (task format v1): it is the
 least squeeze, which the object's need raises. The seed's last step, opening
@@ -84,7 +89,7 @@ again, is the ``release`` skill. The arm gets a command only while centring
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -96,8 +101,7 @@ from forethought.architecture.interfaces import (
     SignalSpec,
     SkillSpec,
 )
-from forethought.architecture.interfaces.errors import did_you_mean
-from forethought.architecture.interfaces.geometry import object_half_extents
+from forethought.architecture.interfaces.geometry import GRAVITY, object_half_extents
 from forethought.skills.base import Done, Skill
 from forethought.skills.centring import centring_shift, finger_sides
 from forethought.skills.commanders import CartesianLine
@@ -109,7 +113,7 @@ from forethought.skills.grasp_choice import (
     gripper_geometry,
     no_fit_reason,
 )
-from forethought.skills.grasp_planner import Grasp
+from forethought.skills.grasp_planner import ApproachChoice, Grasp
 from forethought.skills.grip_force import SAFETY, Squeeze, contact_friction, squeeze_to_carry
 from forethought.skills.planning import max_step
 from forethought.skills.ports import HAND_PARAM
@@ -138,12 +142,15 @@ REGULATION_DELAY = 0.1
 #: the travel (m) allowed beyond the largest offset the grasp's opening leaves.
 FOLLOW_SPEED = 0.01
 FOLLOW_SLACK = 0.002
-#: Vertical yield (step 2b): the wrist's vertical force may differ from the free hand's by
-#: this much (N) at success; the hand moves up or down at YIELD_GAIN (m/s per N) of the
-#: difference, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for at most YIELD_TRAVEL (m)
-#: and YIELD_TIME (s).
-#: FREE_PERIODS readings of the closing hand (before contact) give the free hand's force.
-YIELD_BAND = 3.0
+#: Taking up the weight (step 2b). The difference of the wrist's vertical force and the free
+#: hand's (the median of FREE_PERIODS readings while closing) goes to minus YIELD_CARRY of
+#: the believed weight (the hand carries half of it; 0 is the object resting with no preload,
+#: minus the whole weight the object hanging). The hand moves up unless the difference is
+#: at most YIELD_BAND (N, the wrist's noise floor) above that target, at YIELD_GAIN (m/s
+#: per N) of its distance to the target, within [YIELD_MIN_SPEED, YIELD_SPEED] (m/s), for
+#: at most YIELD_TRAVEL (m) and YIELD_TIME (s), and stops at the first reading past it.
+YIELD_CARRY = 0.5
+YIELD_BAND = 0.5
 YIELD_GAIN = 0.0005
 YIELD_SPEED = 0.003
 YIELD_MIN_SPEED = 0.0005
@@ -157,6 +164,10 @@ CARRY_ACCELERATION = 3.0
 class HapticGrasp(Skill):
     """Close on an object until a finger feels it, then squeeze what it needs (module docstring)."""
 
+    #: The share of the object's believed weight this hand carries once it is lifted (step
+    #: 2b's target); a hand of two that share the load may set 0.5.
+    load_share = 1.0
+
     spec = SkillSpec(
         name="haptic_grasp",
         doc="close the gripper until the tactile fingers feel contact, then squeeze as hard "
@@ -169,7 +180,8 @@ class HapticGrasp(Skill):
             ParamSpec("contact_force", "float", "N", 1.0,
                       "per-finger tactile threshold that means contact", minimum=0.0),
             ParamSpec("grasp", "str", "", "auto", "which grasp of the object the hand holds: "
-                      "'auto', 'top' or 'side' (as the reach that brought it there)"),
+                      "'auto', 'top' or 'side' (as the reach that brought it there)",
+                      choices=GRASP_CHOICES),
             ParamSpec("safety", "float", "", SAFETY, "factor on the friction-cone minimum "
                       "squeeze", minimum=1.0),
             ParamSpec("carry_acceleration", "float", "m/s^2", CARRY_ACCELERATION,
@@ -187,8 +199,8 @@ class HapticGrasp(Skill):
             SignalSpec("centring", "recorded", "m",
                        "how far the hand moved toward the first finger's contact"),
             SignalSpec("yield", "recorded", "m",
-                       "how far the hand moved up (+) or down to free the object's "
-                       "vertical preload after the squeeze"),
+                       "how far the hand rose after the squeeze to take up half the "
+                       "object's believed weight"),
         ),
         needs=frozenset({"arms>=1", "gripper:parallel", "tactile"}),
         timeout=10.0,
@@ -197,13 +209,10 @@ class HapticGrasp(Skill):
     def _choose(self, state: RobotState) -> None:
         """The grasp the hand holds (``self.grasp``), or ``self.error`` saying why none fits."""
         ctx, p = self.ctx, self.params
-        choice: str = p.grasp
+        # One of GRASP_CHOICES: the spec's choices, which Params checked.
+        choice = cast(ApproachChoice, p.grasp)
         self.grasp: Grasp | None = None
         self.error: str | None = None
-        if choice not in GRASP_CHOICES:
-            self.error = (f"{ctx.path}: haptic_grasp: grasp '{choice}': expected one of "
-                          f"{', '.join(GRASP_CHOICES)}{did_you_mean(choice, GRASP_CHOICES)}")
-            return
         name: str = p.object
         try:
             belief = ctx.world.object(name)
@@ -253,7 +262,6 @@ class HapticGrasp(Skill):
         self.yielded = 0.0  # m, the hand's vertical yield (step 2b)
         self.yield_start = 0.0
         self.yield_from = np.zeros(3)
-        self.yield_sign = 1.0
         # _choose set self.error if no grasp fits or the hand holds none it was asked for;
         # that reason comes first.
         try:
@@ -262,6 +270,10 @@ class HapticGrasp(Skill):
             self.need = Squeeze(0.0, self.closing_force, g.max_force, True)
             self.error = self.error or f"{self.ctx.path}: haptic_grasp: {e.args[0]}"
         self.squeeze = self.need.commanded
+        try:  # N, this hand's share of the believed weight (step 2b)
+            self.weight = self.load_share * self.ctx.world.object(p.object).mass * GRAVITY
+        except KeyError:
+            self.weight = 0.0  # the skill fails at once (self.error says why)
         self.command_force = self.squeeze
         if not self.need.holds and self.error is None:
             self.error = (f"{self.ctx.path}: haptic_grasp: cannot hold '{p.object}': "
@@ -398,8 +410,8 @@ class HapticGrasp(Skill):
                     self._command(self.command_force).grippers))
             centred = (f", hand centred {self.centred * 1000:.1f} mm on the first contact"
                        if self.centred > 0.0 else "")
-            yielded = (f", hand yielded {self.yielded * 1000:+.1f} mm to the free hand's "
-                       f"wrist force" if self.yielded != 0.0 else "")
+            yielded = (f", hand moved {self.yielded * 1000:+.1f} mm to take up the object's "
+                       f"weight" if self.yielded != 0.0 else "")
             return Done("success", f"grasped at width {self.contact_width * 1000:.1f} mm, "
                                    f"squeeze {self.squeeze:.1f} N per finger (needs "
                                    f"{self.need.needed:.2f} N){centred}{yielded}")
@@ -414,38 +426,53 @@ class HapticGrasp(Skill):
 
         The squeeze can lock a vertical preload between pads and table (a tall
         object that tipped against a pad is pressed onto the table by the pad's
-        friction): the arm then carries less (or more) of the hand's weight
-        than a free hand. The hand moves along world z toward the free hand's
-        wrist force (median of the last :data:`FREE_PERIODS` readings while
-        closing), proportionally to the difference, until it is within
-        :data:`YIELD_BAND` (at once when no preload is locked) or beyond it the
-        other way: the contacts are stiff, and 0.3 mm up turned a 4.4 N preload
-        on a 0.2 kg post into the post hanging in the grip (2 N the other way,
-        issue 7's friction lock, post on dual_panda seed 3); chasing the band
-        from there only rocks it between the two.
+        friction; a can pushed by the first finger is held down where the pads
+        met it): the arm then carries less of the hand's weight than a free
+        hand, and the table's friction holds the object off the pads' middle
+        (a sideways strain on the wrist). Where the squeeze ends in that state
+        depends on how the pads met the object, which a vision error changes,
+        and stiff contacts make a fraction of a millimetre the whole way from
+        a few newtons of preload to the object hanging in the grip. A yield
+        only beyond a band (3 N before) then made the prediction and the robot
+        end on different sides of it (issue 7's nominal wrist-force surprises:
+        3.3 N predicted and yielded, 2.7-2.9 N on the robot and not, for a can
+        on the Panda and a post on the WSG-50, 4-6 N apart with the sideways
+        strain). So the hand always ends in one state that does not depend on
+        how the squeeze began, with or without a preload: like the loading
+        phase of a human grasp, it takes up the object's weight. It moves
+        along world z until it carries :data:`YIELD_CARRY` of the object's
+        believed weight (:attr:`load_share` of it, this hand's share), where
+        neither the table's friction nor the pads' lock holds a strain, and
+        stops at the first reading past that (the object may hang by then: the
+        grip holds it, the squeeze is sized for its weight). It starts unless
+        the wrist is within :data:`YIELD_BAND` (the wrist's noise floor) of
+        that target or already carries more. It never moves down: by statics
+        the hand carries at most the object's weight (the table only pushes),
+        so carrying more means a heavier object than believed, and moving
+        down then pressed a 1 kg post believed 0.2 kg onto the table with
+        43 N after 0.1 mm (heavy_object, post on panda seed 1).
         """
         if not self.free_fz:
             return None
         arm = self.ctx.arm
         error = float(wrist_force(state, arm)[2]) - float(np.median(self.free_fz))
+        target = -YIELD_CARRY * self.weight
         if self.yield_line is None:
-            if abs(error) <= YIELD_BAND:
-                return None
+            if error <= target + YIELD_BAND:
+                return None  # no preload, or the hand carries as much already
             kin = arm_kinematics(self.ctx)
             q = np.asarray(state.arms[arm].q, dtype=float)
             self.yield_from = kin.fk(q)[0]
             self.yield_start = state.time
-            self.yield_sign = 1.0 if error > 0.0 else -1.0
             self.yield_line = CartesianLine(arm, kin, q, self.yield_from, 1.0,
                                             self.ctx.control_dt, max_step(self.ctx, kin))
-        elif (self.yield_sign * error <= YIELD_BAND or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
+        elif (error <= target
+              or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
               or state.time - self.yield_start >= YIELD_TIME - 1e-9):
             return None
-        # The object pushes the hand up (error > 0): the hand presses it down; move up.
-        speed = self.yield_sign * float(np.clip(YIELD_GAIN * abs(error), YIELD_MIN_SPEED,
-                                                YIELD_SPEED))
-        self.yielded = float(np.clip(self.yielded + speed * self.ctx.control_dt,
-                                     -YIELD_TRAVEL, YIELD_TRAVEL))
+        # The hand carries less than the target (or the object pushes it up): move up.
+        speed = float(np.clip(YIELD_GAIN * (error - target), YIELD_MIN_SPEED, YIELD_SPEED))
+        self.yielded = min(self.yielded + speed * self.ctx.control_dt, YIELD_TRAVEL)
         return self.yield_line.toward(self.yield_from + np.array([0.0, 0.0, self.yielded]))
 
     def _regulate(self, touch: np.ndarray) -> None:
