@@ -268,11 +268,33 @@ class ArmSpheres:
         """World centres (m, 3) in m of the spheres at joint angles ``q`` (n,) rad."""
         kin = self.kin
         pin.forwardKinematics(kin.model, kin.data, kin.to_pin(q))
-        out = np.empty((len(self.spheres), 3))
-        for i, (j, c) in enumerate(zip(self.joint_ids, self.local, strict=True)):
+        # One pose per joint (a handful) rather than per sphere (two dozen): the Python calls
+        # into pinocchio were most of the cost.
+        joints, slot = self._joint_slots()
+        rot = np.empty((len(joints), 3, 3))
+        pos = np.empty((len(joints), 3))
+        for k, j in enumerate(joints):
             m = kin.data.oMi[int(j)]
-            out[i] = m.rotation @ c + m.translation
-        return out
+            rot[k], pos[k] = m.rotation, m.translation
+        return np.einsum("ikl,il->ik", rot[slot], self.local) + pos[slot]
+
+    def link_array(self) -> np.ndarray:
+        """``links`` as an array (m,) of str, kept until ``links`` is replaced."""
+        cached = getattr(self, "_link_array", None)
+        if cached is None or cached[0] is not self.links:
+            cached = (self.links, np.asarray(self.links))
+            self._link_array = cached
+        return cached[1]
+
+    def _joint_slots(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct joints of ``joint_ids`` and each sphere's index into them, kept until
+        ``joint_ids`` is replaced (:func:`skills.held.with_held_object` extends a copy's)."""
+        cached = getattr(self, "_slots", None)
+        if cached is None or cached[0] is not self.joint_ids:
+            joints, slot = np.unique(self.joint_ids, return_inverse=True)
+            cached = (self.joint_ids, joints, slot.reshape(-1))
+            self._slots = cached
+        return cached[1], cached[2]
 
 
 def _links_below(urdf: str, joint: str | None) -> set[str]:
@@ -450,15 +472,33 @@ def tip_pose_hit(spheres: ArmSpheres, position: np.ndarray, rotation: np.ndarray
 
 def _closest(spheres: ArmSpheres, cs: np.ndarray, use: np.ndarray,
              obstacles: Sequence[Obstacle], table_z: float | None) -> Hit | None:
-    """:func:`closest_hit` of the spheres ``use`` (m,) bool whose centres are ``cs`` (k, 3)."""
+    """:func:`closest_hit` of the spheres ``use`` (m,) bool whose centres are ``cs`` (k, 3).
+
+    The sphere obstacles (another arm's spheres: a few dozen on a two-armed robot)
+    are measured together as one (k, p) array, the same arithmetic as
+    :func:`signed_distance` per obstacle; ties go to the first obstacle in
+    ``obstacles`` and the first sphere, as one obstacle after another would.
+    """
     radii = spheres.radii[use]
-    links = np.asarray(spheres.links)[use]
+    links = spheres.link_array()[use]
+    lows = np.full(len(obstacles), np.inf)  # each obstacle's smallest clearance
+    which = np.zeros(len(obstacles), dtype=int)  # and the sphere (index into cs) there
+    balls = [k for k, ob in enumerate(obstacles) if ob.kind == "sphere"]
+    if balls:
+        oc = np.array([obstacles[k].center for k in balls], dtype=float)
+        orad = np.array([obstacles[k].half[0] for k in balls], dtype=float)
+        d = (np.linalg.norm(cs[:, None, :] - oc[None, :, :], axis=2) - orad) - radii[:, None]
+        which[balls] = np.argmin(d, axis=0)
+        lows[balls] = d[which[balls], np.arange(len(balls))]
+    for k, ob in enumerate(obstacles):
+        if ob.kind != "sphere":
+            d1 = signed_distance(cs, radii, ob)
+            which[k] = int(np.argmin(d1))
+            lows[k] = d1[which[k]]
     best: Hit | None = None
-    for ob in obstacles:
-        d = signed_distance(cs, radii, ob)
-        i = int(np.argmin(d))
-        if best is None or d[i] < best.clearance:
-            best = Hit(str(links[i]), ob.name, float(d[i]))
+    if len(obstacles):
+        k = int(np.argmin(lows))
+        best = Hit(str(links[which[k]]), obstacles[k].name, float(lows[k]))
     arm_only = ~spheres.gripper[use]
     if table_z is not None and arm_only.any():
         d = cs[arm_only, 2] - radii[arm_only] - table_z
