@@ -13,8 +13,10 @@ For each target:
   margin clear by the exact distances).
 * **Feasibility oracle**: the target counts as feasible when Pa from home or
   from any of :data:`STARTS` random postures (one ``numpy.random.Generator``
-  per target, from the seed) finds such a posture. Pa's single-shot success
-  is reported over the feasible targets.
+  per target, from the seed) finds such a posture, the random starts without
+  Pa's reach test (:func:`skills.kinematics.reach_gap`), so a target the test
+  refused wrongly still counts as feasible. Pa's single-shot success is
+  reported over the feasible targets.
 * **Pb** (eq. 11-15 with eq. 13): the movement from the previous posture to
   the target is planned (:func:`skills.planning.plan_to_pose`); each bounce
   solve is timed.
@@ -50,7 +52,7 @@ from forethought.architecture.interfaces import (
 from forethought.architecture.interfaces.errors import InputError
 from forethought.architecture.interfaces.mock_world import SceneWorld
 from forethought.simulator.scene_builder import load_robot_model
-from forethought.skills import avoidance, posture
+from forethought.skills import avoidance, kinematics, posture
 from forethought.skills.avoidance import collision_free_posture
 from forethought.skills.base import SkillContext
 from forethought.skills.collision import (
@@ -60,7 +62,12 @@ from forethought.skills.collision import (
     object_obstacle,
     other_arm_obstacles,
 )
-from forethought.skills.kinematics import ArmKinematics, kinematics_for, rotation_error
+from forethought.skills.kinematics import (
+    ArmKinematics,
+    kinematics_for,
+    reach_bounds_for,
+    rotation_error,
+)
 from forethought.skills.planning import plan_to_pose
 from forethought.skills.posture import grasp_rotation
 
@@ -252,13 +259,13 @@ def _built() -> dict[Any, Any]:
 
 
 def _timed_pa(figs: BenchFigures, kin: ArmKinematics, sph: ArmSpheres, q0: np.ndarray,
-              target: np.ndarray, rot: np.ndarray, obs: Sequence[Obstacle]
-              ) -> tuple[posture.PostureResult, float, float]:
+              target: np.ndarray, rot: np.ndarray, obs: Sequence[Obstacle],
+              reach_test: bool = True) -> tuple[posture.PostureResult, float, float]:
     """Pa with eq. 9, its wall and process time less building any solver built meanwhile."""
     before = _built()
     c0 = time.process_time()
     res, _ = collision_free_posture(kin, sph, q0, target, rot, obs, table_z=0.0,
-                                    margin=sph.margin)
+                                    margin=sph.margin, reach_test=reach_test)
     cpu = time.process_time() - c0
     build = 0.0
     for key, solver in _built().items():
@@ -297,6 +304,11 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
     lo, hi = obstacles
     figs = BenchFigures(embodiment, arm, problems, seed,
                         {k: CountFigures(k) for k in range(lo, hi + 1)}, other_arm=bool(others))
+    # The reach bounds are a property of the arm, computed once like a solver's build.
+    if kin.key not in kinematics._REACH:
+        t_reach = time.perf_counter()
+        reach_bounds_for(kin)
+        figs.build_times["reach bounds"] = time.perf_counter() - t_reach
     ik = PyBulletIk(emb, kin, 0.0)
     q = home.copy()
     try:
@@ -319,7 +331,9 @@ def run_bench_plan(embodiment: str, problems: int, seed: int,
                 if feasible:
                     break
                 q_start = starts.uniform(kin.lower, kin.upper)
-                alt, _, _ = _timed_pa(figs, kin, sph, q_start, target, rot, obs)
+                # Without Pa's reach test: a target it refused wrongly counts as feasible.
+                alt, _, _ = _timed_pa(figs, kin, sph, q_start, target, rot, obs,
+                                      reach_test=False)
                 feasible = _clear(alt, sph.margin)
             cf.feasible.append(feasible)
             if feasible and not ok:
@@ -366,7 +380,8 @@ def report(figs: BenchFigures) -> str:
              f"problems, seed {figs.seed}"
              + (", the other arm at home as obstacle" if figs.other_arm else "")]
     for name, t in figs.build_times.items():
-        lines.append(f"  solver built once: {name} in {t:.2f} s")
+        what = "computed once" if name == "reach bounds" else "solver built once"
+        lines.append(f"  {what}: {name} in {t:.2f} s")
     for k, cf in figs.counts.items():
         n = len(cf.pa_ok)
         if not n:

@@ -330,7 +330,8 @@ NEAR = 0.1
 def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.ndarray,
                            position: np.ndarray, rotation: np.ndarray,
                            obstacles: Sequence[Obstacle], *, table_z: float,
-                           margin: float) -> tuple[PostureResult, Hit | None]:
+                           margin: float, reach_test: bool = True
+                           ) -> tuple[PostureResult, Hit | None]:
     """Pa with the obstacle constraints (9): the posture and its closest approach (exact).
 
     The obstacle-free Pa is solved first (:mod:`skills.posture`). Its optimum is
@@ -338,6 +339,9 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
     obstacle (a smaller feasible set containing the optimum), which is the common
     case; only otherwise is the constrained program solved, warm-started there,
     with the obstacles that came within ``margin + NEAR``.
+
+    ``reach_test`` as for :meth:`skills.posture.PostureSolver.final_posture` (a pose out
+    of the arm's reach fails before any solve).
 
     Returns
     -------
@@ -367,7 +371,10 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
     symmetric = all(clear)
     if not symmetric:
         rotation = turns[clear.index(True)]
-    base = solver_for(kin).final_posture(theta0, position, rotation, symmetric=symmetric)
+    base = solver_for(kin).final_posture(theta0, position, rotation, symmetric=symmetric,
+                                         reach_test=reach_test)
+    if "reach_gap" in base.extra:  # out of reach: no posture at all, no obstacle to name
+        return _with(base, None, 0.0, time.perf_counter() - t0), None
     hit = closest_hit(spheres, base.q, obstacles, table_z)
     if not base.success and not symmetric:
         blocked = rigid[clear.index(False)]

@@ -431,3 +431,133 @@ def aimed_wrist(kin: ArmKinematics, q0: np.ndarray, rotation: np.ndarray, *,
     out = q0.copy()
     out[i] = value
     return out
+
+
+# --------------------------------------------------------------------------- reach bounds
+
+
+@dataclass(frozen=True)
+class ReachBounds:
+    """How far a point rigid with the tip can get from a point no posture moves.
+
+    ``shoulder`` (3,) m, world frame, is the origin of joint ``shoulder_joint``
+    (the deepest joint whose origin lies on the axes before it, so it stays put);
+    ``wrist`` (3,) m, tip frame, is the origin of joint ``wrist_joint`` (the
+    shallowest joint whose origin lies on the axes after it, so it rides with the
+    tip). Over every posture within the joint limits their distance stays within
+    ``low``..``high`` (m): a tip pose that puts the wrist point outside has no
+    posture at all (:func:`reach_gap`), whatever the solver.
+    """
+
+    shoulder: np.ndarray
+    wrist: np.ndarray
+    low: float
+    high: float
+    shoulder_joint: str
+    wrist_joint: str
+
+
+#: Postures sampled by :func:`reach_bounds` (each refined ones start from the extremes).
+REACH_SAMPLES = 2000
+REACH_REFINED = 6  # starts refined for each of the low and high ends
+REACH_STEPS = 60  # projected-gradient steps of each refinement
+
+
+def _joint_origins(kin: ArmKinematics, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World (J, 3) and tip-frame (J, 3) m origins of the reduced model's joints 1..J at q."""
+    pin.forwardKinematics(kin.model, kin.data, kin.to_pin(q))
+    tip = pin.updateFramePlacement(kin.model, kin.data, kin.tip_id)
+    world = np.array([kin.data.oMi[j].translation for j in range(1, kin.model.njoints)])
+    return world, np.array([tip.actInv(p) for p in world])
+
+
+def reach_bounds(kin: ArmKinematics, rng: np.random.Generator | None = None
+                 ) -> ReachBounds | None:
+    """The :class:`ReachBounds` of an arm from its model, or None when it has no such points.
+
+    The fixed and tip-rigid joint origins are found on 16 random postures (to
+    1e-9 m); the distance range from :data:`REACH_SAMPLES` random postures, its
+    ends then pushed outward by projected gradient steps (the joint limits kept)
+    from the :data:`REACH_REFINED` most extreme. ``rng`` defaults to
+    ``numpy.random.default_rng(0)``: the bounds are a property of the model, the
+    same on every call. A sampled range can only be narrower than the true one,
+    so :func:`reach_gap` callers keep a slack beyond it.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    qs = rng.uniform(kin.lower, kin.upper, size=(16, kin.n))
+    origins = [_joint_origins(kin, q) for q in qs]
+    world = np.array([w for w, _ in origins])
+    local = np.array([t for _, t in origins])
+    fixed = [j for j in range(world.shape[1]) if np.ptp(world[:, j], axis=0).max() < 1e-9]
+    rigid = [j for j in range(world.shape[1]) if np.ptp(local[:, j], axis=0).max() < 1e-9]
+    if not fixed or not rigid or max(fixed) >= min(rigid):
+        return None
+    s, w = max(fixed), min(rigid)
+    shoulder, wrist = world[0, s].copy(), local[0, w].copy()
+    joint = w + 1  # pinocchio's index of that joint (0 is the universe)
+
+    def dist(q: np.ndarray) -> float:
+        pin.forwardKinematics(kin.model, kin.data, kin.to_pin(q))
+        return float(np.linalg.norm(kin.data.oMi[joint].translation - shoulder))
+
+    samples = rng.uniform(kin.lower, kin.upper, size=(REACH_SAMPLES, kin.n))
+    d = np.array([dist(q) for q in samples])
+    ends = []
+    for sign, order in ((-1.0, np.argsort(d)), (1.0, np.argsort(-d))):
+        best = float(d[order[0]])
+        for i in order[:REACH_REFINED]:
+            best = (min if sign < 0 else max)(best, _push(kin, samples[i], joint, shoulder, sign))
+        ends.append(best)
+    names = [kin.model.names[j] for j in range(kin.model.njoints)]
+    return ReachBounds(shoulder, wrist, ends[0], ends[1], names[s + 1], names[joint])
+
+
+def _push(kin: ArmKinematics, q: np.ndarray, joint: int, shoulder: np.ndarray,
+          sign: float) -> float:
+    """Distance (m) of joint ``joint``'s origin from ``shoulder`` after REACH_STEPS projected
+    gradient steps from ``q`` (n,) rad that raise it (``sign`` +1) or lower it (-1)."""
+    q = np.array(q, dtype=float)
+    step = 0.2  # rad per metre of gradient: a few degrees a step at arm's length
+    best = np.inf if sign < 0 else -np.inf
+    for _ in range(REACH_STEPS):
+        qp = kin.to_pin(q)
+        pin.computeJointJacobians(kin.model, kin.data, qp)
+        v = np.asarray(kin.data.oMi[joint].translation) - shoulder
+        dist = float(np.linalg.norm(v))
+        best = min(best, dist) if sign < 0 else max(best, dist)
+        jac = pin.getJointJacobian(kin.model, kin.data, joint,
+                                   pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+        grad = (v @ np.asarray(jac))[kin.perm] / max(dist, 1e-9)
+        q = np.clip(q + sign * step * grad, kin.lower, kin.upper)
+    return best
+
+
+_REACH: dict[Hashable, ReachBounds | None] = {}
+
+
+def reach_bounds_for(kin: ArmKinematics) -> ReachBounds | None:
+    """:func:`reach_bounds` of an arm, computed on first use and cached for the process."""
+    if kin.key not in _REACH:
+        _REACH[kin.key] = reach_bounds(kin)
+    return _REACH[kin.key]
+
+
+def reach_gap(bounds: ReachBounds, position: np.ndarray, rotation: np.ndarray) -> float:
+    """How far (m) a tip pose puts the wrist point outside the reach range (<= 0: inside).
+
+    ``position`` (3,) m and ``rotation`` (3, 3) are the tip's in the world frame.
+    """
+    wrist = np.asarray(position, dtype=float) + np.asarray(rotation, dtype=float) @ bounds.wrist
+    d = float(np.linalg.norm(wrist - bounds.shoulder))
+    return max(bounds.low - d, d - bounds.high)
+
+
+def reach_message(bounds: ReachBounds, position: np.ndarray, rotation: np.ndarray) -> str:
+    """Why a tip pose is out of reach, in words, with the distances (mm)."""
+    wrist = np.asarray(position, dtype=float) + np.asarray(rotation, dtype=float) @ bounds.wrist
+    d = float(np.linalg.norm(wrist - bounds.shoulder))
+    side = ("beyond the arm's reach" if d > bounds.high
+            else "too close to the arm's shoulder (the arm cannot fold that far)")
+    return (f"out of reach: the tip pose is {side}: joint {bounds.wrist_joint} would be "
+            f"{d * 1000:.0f} mm from joint {bounds.shoulder_joint}, while every posture within "
+            f"the joint limits keeps it {bounds.low * 1000:.0f}-{bounds.high * 1000:.0f} mm away")

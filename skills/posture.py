@@ -57,7 +57,15 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from forethought.skills.kinematics import ArmKinematics, aimed_start, aimed_wrist, rotation_error
+from forethought.skills.kinematics import (
+    ArmKinematics,
+    aimed_start,
+    aimed_wrist,
+    reach_bounds_for,
+    reach_gap,
+    reach_message,
+    rotation_error,
+)
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 
 _IPOPT_OPTIONS: dict[str, Any] = {
@@ -221,6 +229,11 @@ def sample_bounds(theta0: np.ndarray, thetaf: np.ndarray, lower: np.ndarray,
 #: ``PostureResult.method`` of a solution of the nonlinear program (by either solver;
 #: ``PostureResult.solver`` says which).
 NLP = "nlp"
+
+#: Slack (m) beyond the tolerances by which a tip pose must miss the sampled reach range
+#: (:class:`skills.kinematics.ReachBounds`) before Pa refuses it unsolved: the sampled range
+#: can be a little narrower than the true one.
+REACH_SLACK = 0.002
 
 #: Interior samples of the trajectory at which Pb checks the table (seed 000, t_i of eq. 13-14).
 BOUNCE_SAMPLES = 20
@@ -392,8 +405,13 @@ class PostureSolver:
         guess: np.ndarray | None = None,
         position_tol: float = 1e-3,
         rotation_tol: float = 1e-2,
+        reach_test: bool = True,
     ) -> PostureResult:
         """Solve Pa from ``theta0`` for a tip pose; fall back to DLS IK if the solvers fail.
+
+        A tip pose outside the arm's reach (:func:`skills.kinematics.reach_gap` beyond
+        what the tolerances and :data:`REACH_SLACK` allow) fails at once, with a message
+        that says so, before any solver runs (``reach_test`` False skips the test).
 
         Parameters
         ----------
@@ -413,12 +431,24 @@ class PostureSolver:
         Returns
         -------
         PostureResult
-            ``solver`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``.
+            ``solver`` is ``"sqp"``, ``"ipopt"`` (the SQP failed), ``"dls"``, or ``""``
+            when the reach test ruled the pose out (``extra['reach_gap']``, m).
         """
+        t0 = time.perf_counter()
         kin = self.kin
         th0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
         pt = np.asarray(position, dtype=float)
         rd = np.asarray(rotation, dtype=float)
+        bounds = reach_bounds_for(kin) if reach_test else None
+        if bounds is not None:
+            # The tolerances let the wrist point sit a little off the target's (the position
+            # error, plus the rotation error at the wrist point's lever arm).
+            gap = reach_gap(bounds, pt, rd)
+            if gap > position_tol + rotation_tol * float(np.linalg.norm(bounds.wrist)) \
+                    + REACH_SLACK:
+                return PostureResult(th0, False, NLP, solve_time=time.perf_counter() - t0,
+                                     message=reach_message(bounds, pt, rd),
+                                     extra={"reach_gap": gap})
         par = np.concatenate([th0, pt, rd.reshape(-1, order="F")])
         lbg = np.array([0.0] * 6 + [0.0, -1.5 if symmetric else 0.0])
         ubg = np.array([0.0] * 6 + [1.5, 1.5])
@@ -438,7 +468,6 @@ class PostureSolver:
         starts = [] if aimed is None else [aimed]
         wrist = aimed_wrist(kin, x0 if aimed is None else aimed, rd, symmetric=symmetric)
         starts += [] if wrist is None else [wrist]
-        t0 = time.perf_counter()
         sol, method, _ = self._pa.solve(holds, starts, x0=x0, p=par, lbx=kin.lower,
                                         ubx=kin.upper, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0

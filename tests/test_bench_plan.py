@@ -29,7 +29,7 @@ PB = re.compile(r"^  Pb: (?P<solves>\d+) solves, (" + _MS.format("pb") + _CPU.fo
 MOVES = re.compile(r"^  movements planned (?P<moves>\d+): (?P<bounced>\d+) with a bounce, "
                    r"(?P<refused>\d+) refused by name$")
 FAILED = re.compile(r"^  Pa failed on feasible target \d+ \(\d obstacles\): .+$")
-BUILT = re.compile(r"^  solver built once: .+ in (?P<t>[\d.]+) s$")
+BUILT = re.compile(r"^  (solver built|computed) once: .+ in (?P<t>[\d.]+) s$")
 
 
 def test_bench_plan_prints_figures_that_parse_and_add_up(capsys: pytest.CaptureFixture[str]

@@ -12,14 +12,18 @@ import pytest
 from pybullet_utils.bullet_client import BulletClient
 from skills_support import panda, random_q
 
+from forethought.architecture.embodiment import load_embodiment
 from forethought.architecture.interfaces import Pose
 from forethought.skills.kinematics import (
     ArmKinematics,
     carried_mass,
     kinematics_for,
     quat_to_matrix,
+    reach_bounds,
+    reach_gap,
     yaw_of,
 )
+from forethought.skills.posture import grasp_rotation, solver_for
 
 
 @pytest.fixture(scope="module")
@@ -189,3 +193,57 @@ def test_wrist_mass_is_what_the_wrist_carries(emb, kin, bullet):
         carried_mass(model, "no_such_joint")
     with pytest.raises(ValueError, match="not a joint"):
         carried_mass(model, "panda_link7")  # a link, not a joint
+
+
+def _wrist_distance(kin, bounds, q):
+    """Distance (m) of the bounds' wrist point from their shoulder point at posture q."""
+    p, r = kin.fk(q)
+    return float(np.linalg.norm(p + r @ bounds.wrist - bounds.shoulder))
+
+
+def test_iiwa_reach_bounds_are_the_elbow_law_of_cosines():
+    """On the iiwa (a spherical wrist, joints in line) the wrist-shoulder distance is set by
+    the elbow alone: sqrt(a² + b² + 2ab cos q4), smallest at q4's limit, largest at 0."""
+    kin = kinematics_for(load_embodiment("iiwa_wsg50"))["arm"]
+    b = reach_bounds(kin)
+    assert b is not None
+    assert (b.shoulder_joint, b.wrist_joint) == ("lbr_iiwa_joint_2", "lbr_iiwa_joint_6")
+    model = kin.model
+    a = np.linalg.norm(model.jointPlacements[3].translation)
+    a += np.linalg.norm(model.jointPlacements[4].translation)  # joint 2 -> joint 4
+    c = np.linalg.norm(model.jointPlacements[5].translation)
+    c += np.linalg.norm(model.jointPlacements[6].translation)  # joint 4 -> joint 6
+    lim = min(abs(kin.lower[3]), abs(kin.upper[3]))
+    assert b.low == pytest.approx(np.sqrt(a * a + c * c + 2 * a * c * np.cos(lim)), abs=2e-4)
+    assert b.high == pytest.approx(a + c, abs=2e-4)
+
+
+def test_reach_bounds_hold_on_a_robot_they_were_not_tuned_on(tmp_path):
+    """The Panda on a pedestal, turned (tests/test_fourth_robot.py): every random posture keeps
+    the wrist point inside the bounds; a pose just inside is solved, one beyond is refused."""
+    from test_fourth_robot import write_variant
+
+    emb = load_embodiment(write_variant(tmp_path))
+    kin = kinematics_for(emb)["arm"]
+    b = reach_bounds(kin)
+    assert b is not None
+    assert b.shoulder_joint == "panda_joint2" and b.wrist_joint == "panda_joint7"
+    rng = np.random.default_rng(11)
+    d = [_wrist_distance(kin, b, rng.uniform(kin.lower, kin.upper)) for _ in range(500)]
+    assert b.low - 1e-9 <= min(d) and max(d) <= b.high + 1e-9
+    assert max(d) > b.high - 0.05  # and the sampled range is not a loose over-estimate
+    # A top-down pose whose wrist point lies 5 mm inside, then 30 mm beyond, the far end.
+    rot = grasp_rotation(0.4)
+    bearing = np.array([np.cos(0.25), np.sin(0.25), 0.0])
+    solver = solver_for(kin)
+    home = np.array(emb.arm("arm").home)
+    for extra, ok in ((-0.005, True), (0.03, False)):
+        # wrist = tip + rot @ wrist_local; choose the tip so the wrist sits along the bearing
+        # at the shoulder's height, high + extra from the shoulder.
+        wrist = b.shoulder + (b.high + extra) * bearing
+        tip = wrist - rot @ b.wrist
+        assert reach_gap(b, tip, rot) == pytest.approx(extra, abs=1e-9)
+        res = solver.final_posture(home, tip, rot)
+        assert res.success == ok, res.message
+        if not ok:
+            assert res.solver == "" and "beyond the arm's reach" in res.message

@@ -108,7 +108,14 @@ def test_symmetric_gripper_accepts_the_half_turn(emb, kin, solver):
 
 def test_unreachable_target_reports_failure_honestly(emb, solver):
     q0 = np.array(emb.arm("arm").home)
-    res = solver.final_posture(q0, np.array([1.5, 0.0, 0.1]), grasp_rotation(0.0))
+    target = np.array([1.5, 0.0, 0.1])  # 1.95 m from the base: beyond any Panda posture
+    res = solver.final_posture(q0, target, grasp_rotation(0.0))
+    assert not res.success and res.solver == ""  # refused by the reach test, no solver ran
+    assert res.message.startswith("out of reach: the tip pose is beyond the arm's reach")
+    assert "joint panda_joint7 would be" in res.message and "tip error" not in res.message
+    assert res.extra["reach_gap"] > 1.0
+    # Without the reach test the solvers run and fail, and so does the DLS fallback.
+    res = solver.final_posture(q0, target, grasp_rotation(0.0), reach_test=False)
     assert not res.success
     assert res.method == "dls" and res.solver == "dls"
     assert "the solvers did not solve" in res.message and "did not either" in res.message
