@@ -33,7 +33,8 @@ The kinematics are casadi expressions built here from the pinocchio model
 (joint placements, joint types, frame placements), because the pip wheel of
 pinocchio has no ``pinocchio.casadi`` (LIBRARY-NOTES). Each program is solved
 by casadi's ``sqpmethod`` and, when that fails, by IPOPT (:class:`NlpPair`):
-the same cost and constraints, a cheaper method for 7 variables. Before IPOPT,
+the same cost and constraints, a cheaper method for 7 variables (Pa's QPs by
+qrqp; Pb's by DAQP, then qpOASES when DAQP's SQP fails: see the options). Before IPOPT,
 Pa's SQP is tried from other initial points of the same program (the first
 joint turned to the target, :func:`skills.kinematics.aimed_start`, then the
 last joint turned to the target's yaw, :func:`skills.kinematics.aimed_wrist`):
@@ -94,22 +95,31 @@ SQP_PA_OPTIONS: dict[str, Any] = dict(
     _SQP_QUIET, qpsol="qrqp", convexify_strategy="eigen-reflect",
     qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
                    "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
-#: Pa with the obstacle rows of eq. 9 (about 70 inequalities): the same SQP with the dense QP
-#: solver qpOASES, whose QPs take a fraction of qrqp's ~1 ms there (measured).
-#: It can cycle where qrqp converges (panda bench target 35), so it stops at 30 iterations
-#: and the qrqp SQP (SQP_PA_OPTIONS) runs from the same start before IPOPT.
-SQP_PA_OBSTACLE_OPTIONS: dict[str, Any] = dict(
-    SQP_PA_OPTIONS, qpsol="qpoases", max_iter=30,
-    qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
+#: Pa with the obstacle rows of eq. 9 (about 70 inequalities) uses the same SQP with qrqp.
+#: qpOASES was tried there (its QPs are cheaper): casadi keeps one qpOASES instance per QP
+#: solver and hot-starts every QP from the working set of the one before, also across
+#: solves, so an answer depended on what had been solved before it (determinism, DESIGN.md),
+#: and it ran to its iteration cap on 11 of 15 constrained bench solves. qrqp keeps no state.
 #: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
 #: of the many sample constraints is left out; it costs more to evaluate than the
-#: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of
-#: inequality rows on 7 variables in far less time than qrqp (seconds there, measured).
+#: iterations it saves) and a dense QP solver for the hundreds of inequality rows on 7
+#: variables (qrqp takes seconds there, measured): DAQP, a dual active-set solver that keeps
+#: no state between calls, so the Pb answers it finds are independent of history
+#: (determinism, DESIGN.md); on the bench-plan problems its medians were below qpOASES'.
 #: Its dual tolerance is 1e-4 (casadi's default 1e-6): the Gauss-Newton steps converge
 #: linearly, and the last digits cost a third of the iterations while moving the cost by
-#: less than 1e-7 rad² (measured on the bench-plan problems).
+#: less than 1e-7 rad² (measured on the bench-plan problems). It stops at 20 iterations
+#: (its successes there took 3-12, a few 19-58).
 SQP_PB_OPTIONS: dict[str, Any] = dict(
-    _SQP_QUIET, qpsol="qpoases", tol_du=1e-4,
+    _SQP_QUIET, qpsol="daqp", tol_du=1e-4, show_eval_warnings=False, max_iter=20,
+    qpsol_options={"error_on_fail": False})
+#: Pb's second SQP (NlpPair), when the first fails: the same with qpOASES (6-11 iterations
+#: where DAQP stopped), which solves the QPs DAQP gives up on (an infeasible linearisation:
+#: DAQP's step comes back infinite). casadi keeps one qpOASES instance per QP solver and
+#: hot-starts every QP from the working set of the one before, also across solves: these
+#: answers depend in their last digits (1e-16 to 3e-15 rad seen) on what was solved before.
+SQP_PB_SECOND_OPTIONS: dict[str, Any] = dict(
+    SQP_PB_OPTIONS, qpsol="qpoases", max_iter=100,
     qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
 
 
@@ -386,7 +396,10 @@ class PostureSolver:
                                           "g": ca.vertcat(*gb_z)},
                            dict(SQP_PB_OPTIONS,
                                 hess_lag=gauss_newton_hessian(x, parb, len(gb_z))),
-                           IPOPT_PB_OPTIONS)
+                           IPOPT_PB_OPTIONS,
+                           second_sqp_options=dict(
+                               SQP_PB_SECOND_OPTIONS,
+                               hess_lag=gauss_newton_hessian(x, parb, len(gb_z))))
         self.bounce_taus = taus
         self.bounce_s, self.bounce_b = s, b
         self._n_points = len(kin.clearance_frames)
