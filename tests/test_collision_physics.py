@@ -305,8 +305,10 @@ def test_dual_panda_one_armed_reach_across_the_middle_keeps_clear_of_the_idle_ar
     """The issue's case: the left arm alone reaches across the middle, to a spot 25 cm in front
     of the right arm's base (-0.05, -0.15), hand top-down at yaw 0, the right arm idle at
     home. From the left home posture Pa's nearest posture keeps joint 1 turned the other way
-    (+0.47 rad) and folds the arm round, sweeping link 6 into the right arm's link 2; the
-    planner solves Pa again with joint 1 turned toward the target, then descends straight."""
+    (+0.47 rad) and folds the arm round, sweeping link 6 into the right arm's link 2 (the
+    table-only plan). Pa with eq. 9 then finds a posture that keeps the margin from the right
+    arm (or, when it does not, the planner solves Pa again with joint 1 turned toward the
+    target); the movement there and the straight descent keep clear of the idle arm."""
     emb = load_embodiment("dual_panda")
     scene = SceneSpec(markers=(MarkerSpec("spot", Pose((-0.05, -0.15, 0.0))),))
     with physics.PhysicsWorld(emb, scene) as world:
@@ -315,8 +317,11 @@ def test_dual_panda_one_armed_reach_across_the_middle_keeps_clear_of_the_idle_ar
         assert naive < 0.0, f"the table-only plan should hit the right arm (clearance {naive})"
         res = rec.run("reach", "left", target="spot", offset=(0.0, 0.0, 0.12))
         assert res.outcome == "success", res.message
-        assert "first joint turned toward the target" in res.message
-        assert world.read_state().arms["left"].q[0] < -1.0  # turned toward the right side
+        if "first joint turned toward the target" in res.message:
+            assert world.read_state().arms["left"].q[0] < -1.0  # turned toward the right side
+        else:
+            assert "final posture moved away from an obstacle (eq. 9)" in res.message
+        q_above = np.array(world.read_state().arms["left"].q)
         start = np.asarray(world.tip_pose("left").position)
         res = rec.run("reach", "left", target="spot", offset=(0.0, 0.0, 0.04))
         assert res.outcome == "success", res.message
@@ -324,7 +329,8 @@ def test_dual_panda_one_armed_reach_across_the_middle_keeps_clear_of_the_idle_ar
         assert deviation(rec.tips, start, goal) <= STRAIGHT
         assert rec.clearance >= CLEARANCE, f"the arms came {rec.clearance * 1000:.1f} mm apart"
     print(f"\ndual_panda left across: naive {naive * 1000:.0f} mm, executed gap "
-          f"{rec.clearance * 1000:.0f} mm")
+          f"{rec.clearance * 1000:.0f} mm, joint 1 above the spot {q_above[0]:+.2f} rad "
+          f"({res.message})")
 
 
 def test_prediction_names_a_palm_that_hits_the_object() -> None:
