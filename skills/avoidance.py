@@ -57,6 +57,7 @@ from forethought.skills.posture import (
     BOUNCE_SAMPLES,
     IPOPT_PB_OPTIONS,
     NLP,
+    SQP_PA_OBSTACLE_OPTIONS,
     SQP_PA_OPTIONS,
     SQP_PB_OPTIONS,
     SQP_PB_SECOND_OPTIONS,
@@ -149,7 +150,8 @@ class AvoidingSolver:
         g += _obstacle_g([cs[i] for i in self.pa_idx], spheres.radii[self.pa_idx], obs,
                          margin, n_shapes, n_points)
         self._pa = NlpPair("avoid_pa", {"x": x, "p": par, "f": ca.sumsqr(x - th0),
-                                        "g": ca.vertcat(*g)}, SQP_PA_OPTIONS)
+                                        "g": ca.vertcat(*g)}, SQP_PA_OBSTACLE_OPTIONS,
+                           second_sqp_options=SQP_PA_OPTIONS)
         # ---- Pb: theta0, thetaf, margin, obstacles; eq. 12 is folded into the bounds.
         parb = ca.SX.sym("parb", 2 * n + 1 + n_obs)
         b0, bf, mb, obsb = parb[:n], parb[n:2 * n], parb[2 * n], parb[2 * n + 1:]

@@ -95,11 +95,16 @@ SQP_PA_OPTIONS: dict[str, Any] = dict(
     _SQP_QUIET, qpsol="qrqp", convexify_strategy="eigen-reflect",
     qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
                    "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
-#: Pa with the obstacle rows of eq. 9 (about 70 inequalities) uses the same SQP with qrqp.
-#: qpOASES was tried there (its QPs are cheaper): casadi keeps one qpOASES instance per QP
-#: solver and hot-starts every QP from the working set of the one before, also across
-#: solves, so an answer depended on what had been solved before it (determinism, DESIGN.md),
-#: and it ran to its iteration cap on 11 of 15 constrained bench solves. qrqp keeps no state.
+#: Pa with the obstacle rows of eq. 9 (about 70 inequalities): the same SQP with the dense QP
+#: solver DAQP, whose QPs there take a fraction of qrqp's 1-2 ms; it stops at 12 iterations
+#: (failing on an infeasible linearisation, or slow), and then the qrqp SQP
+#: (SQP_PA_OPTIONS) runs from the same start before IPOPT. qpOASES was used before: casadi
+#: keeps one qpOASES instance per QP solver and hot-starts every QP from the working set of
+#: the one before, also across solves, so an answer depended on what had been solved before
+#: it (determinism, DESIGN.md). DAQP and qrqp keep no state between calls.
+SQP_PA_OBSTACLE_OPTIONS: dict[str, Any] = dict(
+    SQP_PA_OPTIONS, qpsol="daqp", max_iter=12, show_eval_warnings=False,
+    qpsol_options={"error_on_fail": False})
 #: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
 #: of the many sample constraints is left out; it costs more to evaluate than the
 #: iterations it saves) and a dense QP solver for the hundreds of inequality rows on 7
