@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -253,3 +255,31 @@ def test_pb_leaves_out_obstacles_far_from_both_paths(emb, kin, solver):
     assert with_far.success and without.success
     # (Equal but for the last bits: the QP solver starts from what its previous solve left.)
     np.testing.assert_allclose(with_far.q, without.q, rtol=0, atol=1e-12)
+
+
+def test_a_bounce_does_not_depend_on_what_was_solved_before(emb, kin):
+    """Determinism: Pb's QP solver keeps no state between solves (qpOASES hot-started from
+    the previous solve's working set, which moved answers by up to 1e-5 rad). The same
+    problem after other problems, and first in a fresh solver, gives the same bits."""
+    from forethought.skills.posture import PostureSolver
+
+    q0 = np.array(emb.arm("arm").home)
+    rng = np.random.default_rng(21)
+    used, fresh = PostureSolver(kin), PostureSolver(kin)
+    goals = []
+    for _ in range(4):
+        target = np.array([rng.uniform(-0.2, 0.3), rng.uniform(-0.35, 0.35), 0.03])
+        res = used.final_posture(q0, target, grasp_rotation(rng.uniform(-1.0, 1.0)))
+        assert res.success, res.message
+        goals.append(res.q)
+
+    def bounce(solver, a, b):
+        bounds = clearance_bounds(kin, a, b, 0.0, 0.02) + 0.05
+        return solver.bounce_posture(a, b, bounds, 0.5 * (a + b) + 0.2)
+
+    for a, b in itertools.pairwise(goals):
+        bounce(used, a, b)  # a history for `used`
+    last = bounce(used, goals[-1], goals[0])
+    first = bounce(fresh, goals[-1], goals[0])
+    assert last.success and last.solver == "sqp" and used._pb.status == "Solve_Succeeded"
+    assert np.array_equal(last.q, first.q)
