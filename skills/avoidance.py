@@ -60,6 +60,7 @@ from forethought.skills.posture import (
     SQP_PA_OBSTACLE_OPTIONS,
     SQP_PA_OPTIONS,
     SQP_PB_OPTIONS,
+    SQP_PB_SECOND_OPTIONS,
     NlpPair,
     PostureResult,
     gauss_newton_hessian,
@@ -171,7 +172,10 @@ class AvoidingSolver:
         self._pb = NlpPair("avoid_pb", {"x": x, "p": parb, "f": ca.sumsqr(x - b0), "g": gb},
                            dict(SQP_PB_OPTIONS,
                                 hess_lag=gauss_newton_hessian(x, parb, gb.shape[0])),
-                           IPOPT_PB_OPTIONS)
+                           IPOPT_PB_OPTIONS,
+                           second_sqp_options=dict(
+                               SQP_PB_SECOND_OPTIONS,
+                               hess_lag=gauss_newton_hessian(x, parb, gb.shape[0])))
         self._pb_sizes = (len(gz), len(gt), len(go))
         self.build_time = time.perf_counter() - t0
         self.build_cpu = time.process_time() - c0
@@ -330,7 +334,8 @@ NEAR = 0.1
 def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.ndarray,
                            position: np.ndarray, rotation: np.ndarray,
                            obstacles: Sequence[Obstacle], *, table_z: float,
-                           margin: float) -> tuple[PostureResult, Hit | None]:
+                           margin: float, reach_test: bool = True
+                           ) -> tuple[PostureResult, Hit | None]:
     """Pa with the obstacle constraints (9): the posture and its closest approach (exact).
 
     The obstacle-free Pa is solved first (:mod:`skills.posture`). Its optimum is
@@ -338,6 +343,9 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
     obstacle (a smaller feasible set containing the optimum), which is the common
     case; only otherwise is the constrained program solved, warm-started there,
     with the obstacles that came within ``margin + NEAR``.
+
+    ``reach_test`` as for :meth:`skills.posture.PostureSolver.final_posture` (a pose out
+    of the arm's reach fails before any solve).
 
     Returns
     -------
@@ -367,7 +375,10 @@ def collision_free_posture(kin: ArmKinematics, spheres: ArmSpheres, theta0: np.n
     symmetric = all(clear)
     if not symmetric:
         rotation = turns[clear.index(True)]
-    base = solver_for(kin).final_posture(theta0, position, rotation, symmetric=symmetric)
+    base = solver_for(kin).final_posture(theta0, position, rotation, symmetric=symmetric,
+                                         reach_test=reach_test)
+    if "reach_gap" in base.extra:  # out of reach: no posture at all, no obstacle to name
+        return _with(base, None, 0.0, time.perf_counter() - t0), None
     hit = closest_hit(spheres, base.q, obstacles, table_z)
     if not base.success and not symmetric:
         blocked = rigid[clear.index(False)]

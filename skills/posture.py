@@ -33,7 +33,8 @@ The kinematics are casadi expressions built here from the pinocchio model
 (joint placements, joint types, frame placements), because the pip wheel of
 pinocchio has no ``pinocchio.casadi`` (LIBRARY-NOTES). Each program is solved
 by casadi's ``sqpmethod`` and, when that fails, by IPOPT (:class:`NlpPair`):
-the same cost and constraints, a cheaper method for 7 variables. Before IPOPT,
+the same cost and constraints, a cheaper method for 7 variables (Pa's QPs by
+qrqp; Pb's by DAQP, then qpOASES when DAQP's SQP fails: see the options). Before IPOPT,
 Pa's SQP is tried from other initial points of the same program (the first
 joint turned to the target, :func:`skills.kinematics.aimed_start`, then the
 last joint turned to the target's yaw, :func:`skills.kinematics.aimed_wrist`):
@@ -57,7 +58,15 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from forethought.skills.kinematics import ArmKinematics, aimed_start, aimed_wrist, rotation_error
+from forethought.skills.kinematics import (
+    ArmKinematics,
+    aimed_start,
+    aimed_wrist,
+    reach_bounds_for,
+    reach_gap,
+    reach_message,
+    rotation_error,
+)
 from forethought.skills.motion import bounce_shape, minimum_jerk_shape
 
 _IPOPT_OPTIONS: dict[str, Any] = {
@@ -87,21 +96,35 @@ SQP_PA_OPTIONS: dict[str, Any] = dict(
     qpsol_options={"print_iter": False, "print_header": False, "print_info": False,
                    "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
 #: Pa with the obstacle rows of eq. 9 (about 70 inequalities): the same SQP with the dense QP
-#: solver qpOASES, whose QPs take a fraction of qrqp's ~1 ms there (measured).
-#: It can cycle where qrqp converges (panda bench target 35), so it stops at 30 iterations
-#: and the qrqp SQP (SQP_PA_OPTIONS) runs from the same start before IPOPT.
+#: solver DAQP, whose QPs there take a fraction of qrqp's 1-2 ms; it stops at 12 iterations
+#: (failing on an infeasible linearisation, or slow), and then the qrqp SQP
+#: (SQP_PA_OPTIONS) runs from the same start before IPOPT. qpOASES was used before: casadi
+#: keeps one qpOASES instance per QP solver and hot-starts every QP from the working set of
+#: the one before, also across solves, so an answer depended on what had been solved before
+#: it (determinism, DESIGN.md). DAQP and qrqp keep no state between calls.
 SQP_PA_OBSTACLE_OPTIONS: dict[str, Any] = dict(
-    SQP_PA_OPTIONS, qpsol="qpoases", max_iter=30,
-    qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
+    SQP_PA_OPTIONS, qpsol="daqp", max_iter=12, show_eval_warnings=False,
+    qpsol_options={"error_on_fail": False})
 #: Pb: the same SQP with the cost's Hessian 2I as the Hessian (Gauss-Newton: the curvature
 #: of the many sample constraints is left out; it costs more to evaluate than the
-#: iterations it saves) and the dense QP solver qpOASES, which handles the hundreds of
-#: inequality rows on 7 variables in far less time than qrqp (seconds there, measured).
+#: iterations it saves) and a dense QP solver for the hundreds of inequality rows on 7
+#: variables (qrqp takes seconds there, measured): DAQP, a dual active-set solver that keeps
+#: no state between calls, so the Pb answers it finds are independent of history
+#: (determinism, DESIGN.md); on the bench-plan problems its medians were below qpOASES'.
 #: Its dual tolerance is 1e-4 (casadi's default 1e-6): the Gauss-Newton steps converge
 #: linearly, and the last digits cost a third of the iterations while moving the cost by
-#: less than 1e-7 rad² (measured on the bench-plan problems).
+#: less than 1e-7 rad² (measured on the bench-plan problems). It stops at 20 iterations
+#: (its successes there took 3-12, a few 19-58).
 SQP_PB_OPTIONS: dict[str, Any] = dict(
-    _SQP_QUIET, qpsol="qpoases", tol_du=1e-4,
+    _SQP_QUIET, qpsol="daqp", tol_du=1e-4, show_eval_warnings=False, max_iter=20,
+    qpsol_options={"error_on_fail": False})
+#: Pb's second SQP (NlpPair), when the first fails: the same with qpOASES (6-11 iterations
+#: where DAQP stopped), which solves the QPs DAQP gives up on (an infeasible linearisation:
+#: DAQP's step comes back infinite). casadi keeps one qpOASES instance per QP solver and
+#: hot-starts every QP from the working set of the one before, also across solves: these
+#: answers depend in their last digits (1e-16 to 3e-15 rad seen) on what was solved before.
+SQP_PB_SECOND_OPTIONS: dict[str, Any] = dict(
+    SQP_PB_OPTIONS, qpsol="qpoases", max_iter=100,
     qpsol_options={"printLevel": "none", "error_on_fail": False, "sparse": False})
 
 
@@ -221,6 +244,11 @@ def sample_bounds(theta0: np.ndarray, thetaf: np.ndarray, lower: np.ndarray,
 #: ``PostureResult.method`` of a solution of the nonlinear program (by either solver;
 #: ``PostureResult.solver`` says which).
 NLP = "nlp"
+
+#: Slack (m) beyond the tolerances by which a tip pose must miss the sampled reach range
+#: (:class:`skills.kinematics.ReachBounds`) before Pa refuses it unsolved: the sampled range
+#: can be a little narrower than the true one.
+REACH_SLACK = 0.002
 
 #: Interior samples of the trajectory at which Pb checks the table (seed 000, t_i of eq. 13-14).
 BOUNCE_SAMPLES = 20
@@ -373,7 +401,10 @@ class PostureSolver:
                                           "g": ca.vertcat(*gb_z)},
                            dict(SQP_PB_OPTIONS,
                                 hess_lag=gauss_newton_hessian(x, parb, len(gb_z))),
-                           IPOPT_PB_OPTIONS)
+                           IPOPT_PB_OPTIONS,
+                           second_sqp_options=dict(
+                               SQP_PB_SECOND_OPTIONS,
+                               hess_lag=gauss_newton_hessian(x, parb, len(gb_z))))
         self.bounce_taus = taus
         self.bounce_s, self.bounce_b = s, b
         self._n_points = len(kin.clearance_frames)
@@ -392,8 +423,13 @@ class PostureSolver:
         guess: np.ndarray | None = None,
         position_tol: float = 1e-3,
         rotation_tol: float = 1e-2,
+        reach_test: bool = True,
     ) -> PostureResult:
         """Solve Pa from ``theta0`` for a tip pose; fall back to DLS IK if the solvers fail.
+
+        A tip pose outside the arm's reach (:func:`skills.kinematics.reach_gap` beyond
+        what the tolerances and :data:`REACH_SLACK` allow) fails at once, with a message
+        that says so, before any solver runs (``reach_test`` False skips the test).
 
         Parameters
         ----------
@@ -413,12 +449,24 @@ class PostureSolver:
         Returns
         -------
         PostureResult
-            ``solver`` is ``"sqp"``, ``"ipopt"`` (the SQP failed) or ``"dls"``.
+            ``solver`` is ``"sqp"``, ``"ipopt"`` (the SQP failed), ``"dls"``, or ``""``
+            when the reach test ruled the pose out (``extra['reach_gap']``, m).
         """
+        t0 = time.perf_counter()
         kin = self.kin
         th0 = np.clip(np.asarray(theta0, dtype=float), kin.lower, kin.upper)
         pt = np.asarray(position, dtype=float)
         rd = np.asarray(rotation, dtype=float)
+        bounds = reach_bounds_for(kin) if reach_test else None
+        if bounds is not None:
+            # The tolerances let the wrist point sit a little off the target's (the position
+            # error, plus the rotation error at the wrist point's lever arm).
+            gap = reach_gap(bounds, pt, rd)
+            if gap > position_tol + rotation_tol * float(np.linalg.norm(bounds.wrist)) \
+                    + REACH_SLACK:
+                return PostureResult(th0, False, NLP, solve_time=time.perf_counter() - t0,
+                                     message=reach_message(bounds, pt, rd),
+                                     extra={"reach_gap": gap})
         par = np.concatenate([th0, pt, rd.reshape(-1, order="F")])
         lbg = np.array([0.0] * 6 + [0.0, -1.5 if symmetric else 0.0])
         ubg = np.array([0.0] * 6 + [1.5, 1.5])
@@ -438,7 +486,6 @@ class PostureSolver:
         starts = [] if aimed is None else [aimed]
         wrist = aimed_wrist(kin, x0 if aimed is None else aimed, rd, symmetric=symmetric)
         starts += [] if wrist is None else [wrist]
-        t0 = time.perf_counter()
         sol, method, _ = self._pa.solve(holds, starts, x0=x0, p=par, lbx=kin.lower,
                                         ubx=kin.upper, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
