@@ -58,7 +58,7 @@ def test_a_signal_ends_the_episode_as_a_recorded_fault(tmp_path: Path, sig: sign
             proc.kill()
             proc.communicate()
     assert proc.returncode == EXIT_FAULT, (out, err)
-    # Not a hang (issue 9 asks for 2 s; about 0.3 s here on an idle machine: a bound for a
+    # Not a hang (issue 9 asks for 2 s; 0.11-0.14 s on an idle machine: a bound for a
     # shared, loaded one, not a timing test).
     assert ended < 10.0, f"took {ended:.2f} s to end after {sig.name}"
     events = _events(trace)
