@@ -138,7 +138,8 @@ class BimanualGrasp(Skill):
             "at once), close with tactile confirmation and share its load",
         params=(
             ParamSpec("object", "object", doc="the object both hands take"),
-            ParamSpec("grasp", "str", "", "auto", "which grasps: 'auto', 'top' or 'side'"),
+            ParamSpec("grasp", "str", "", "auto", "which grasps: 'auto', 'top' or 'side'",
+                      choices=GRASP_CHOICES),
             ParamSpec("approach_distance", "float", "m", 0.1, "the straight final approach "
                       "onto each grasp", minimum=0.0),
             ParamSpec("duration", "float", "s", 2.5, "movement time to the pre-grasps",
@@ -182,9 +183,8 @@ class BimanualGrasp(Skill):
 
     def _choose(self, state: RobotState) -> tuple[Reachable, Reachable] | None:
         p, ctx = self.params, self.ctx
-        if p.grasp not in GRASP_CHOICES:
-            raise ValueError(f"grasp '{p.grasp}': expected one of {', '.join(GRASP_CHOICES)}")
-        choice = cast(ApproachChoice, p.grasp)  # checked above
+        # One of GRASP_CHOICES: the spec's choices, which Params checked.
+        choice = cast(ApproachChoice, p.grasp)
         belief = ctx.world.object(p.object)
         reach: list[list[Reachable]] = []
         centre = np.asarray(belief.pose.position, dtype=float)
