@@ -13,7 +13,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -196,11 +196,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"(roles {roles}), scenario '{loaded.scenario.name}', seed {args.seed}"
                   f"{', no prediction' if args.no_predict else ''}"
                   f"{', real time' if args.real_time else ''}")
-        with _terminate_as_interrupt():
+        with _signals_stop_the_episode() as stop_requested:
             result = run_episode(
                 loaded, robot, seed=args.seed, predict=not args.no_predict,
                 real_time=args.real_time, trace_path=trace, bus=bus,
                 on_state=_state_printer(args.quiet), max_state_entries=args.max_states,
+                stop_requested=stop_requested,
             )
     _summary(result, trace)
     if result.fault:
@@ -209,25 +210,38 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 @contextmanager
-def _terminate_as_interrupt() -> Iterator[None]:
-    """While an episode runs, SIGTERM interrupts it as Ctrl-C does.
+def _signals_stop_the_episode() -> Iterator[Callable[[], str | None]]:
+    """While an episode runs, SIGINT and SIGTERM stop it; yields what the executor polls.
 
-    The executor ends an interrupted episode as a recorded fault (the running
-    skill halted, ``episode_end`` written), so ``kill`` leaves a complete trace
-    and exit 3 instead of a trace cut short and status -15.
+    The executor ends a stopped episode as a recorded fault (the running skill
+    halted, ``episode_end`` written), so Ctrl-C or ``kill`` leaves a complete
+    trace and exit 3 instead of a trace cut short (and status -15). The handler
+    raises KeyboardInterrupt at once and also records the signal: raised while
+    the main thread runs a callback of zenoh's (a query to a node in this
+    process is answered on the caller's thread), the exception is swallowed
+    there, and the executor's poll after the tick still sees the signal.
     """
+    received: list[str] = []
+
+    def requested() -> str | None:
+        return received[0] if received else None
+
     if threading.current_thread() is not threading.main_thread():
-        yield  # signal handlers belong to the main thread
+        yield requested  # signal handlers belong to the main thread
         return
 
     def interrupt(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt(signal.Signals(signum).name)
+        name = signal.Signals(signum).name
+        if not received:
+            received.append(name)
+            raise KeyboardInterrupt(name)
 
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield requested
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:

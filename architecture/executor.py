@@ -70,6 +70,10 @@ class EpisodeOptions:
     max_state_entries: int = 100
     real_time: bool = False  # pace acting to the wall clock instead of running ahead
     samples: bool = True  # a 'samples' event per state and phase (architecture.samples)
+    #: Polled after every tick: the name of a signal that asked the episode to stop, or None.
+    #: A signal handler's KeyboardInterrupt can be lost (raised inside a callback that a
+    #: library calls and whose exceptions it swallows); this flag is not.
+    stop_requested: Callable[[], str | None] | None = None
 
 
 @dataclass
@@ -401,9 +405,12 @@ class Episode:
         self._path = START  # until the first state is entered
         try:
             self._first_look()
+            stop_requested = self.options.stop_requested
             while True:
                 root.tick_once()
                 ticks += 1
+                if stop_requested is not None and (signal_name := stop_requested()):
+                    raise KeyboardInterrupt(signal_name)
                 if root.status != Status.RUNNING:
                     break
             self._last_time = self.robot.read_state().time

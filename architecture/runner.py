@@ -279,6 +279,7 @@ def run_episode(
     on_state: Callable[[StateReport], None] | None = None,
     max_state_entries: int = EpisodeOptions.max_state_entries,
     samples: bool = True,
+    stop_requested: Callable[[], str | None] | None = None,
 ) -> EpisodeResult:
     """Run one episode of ``loaded`` against ``robot``; write its trace; publish its events.
 
@@ -330,7 +331,8 @@ def run_episode(
             kinematics_for(loaded.embodiment),
             sink=sink,
             options=EpisodeOptions(seed=seed, predict=predict, real_time=real_time,
-                                   max_state_entries=max_state_entries, samples=samples),
+                                   max_state_entries=max_state_entries, samples=samples,
+                                   stop_requested=stop_requested),
             on_state=on_state,
         )
         return episode.run()
