@@ -40,14 +40,14 @@ def test_a_signal_ends_the_episode_as_a_recorded_fault(tmp_path: Path, sig: sign
         # parsing the whole growing trace each time took seconds on a loaded machine, and
         # the episode had ended before the signal went.
         seen = b""
-        while b'"event": "state_enter"' not in seen and b'"event":"state_enter"' not in seen:
+        while b'"event":"state_enter"' not in seen:
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline, "the episode never entered a state"
             time.sleep(0.02)
             if trace.exists():
                 with trace.open("rb") as f:
-                    f.seek(max(0, len(seen) - 64))
-                    seen = seen[:max(0, len(seen) - 64)] + f.read()
+                    f.seek(len(seen))
+                    seen += f.read()
         assert proc.poll() is None, "the episode ended before the signal could be sent"
         sent = time.monotonic()
         proc.send_signal(sig)
