@@ -88,12 +88,19 @@ def _validate_on(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _report_compiled(compiled: Any) -> None:
-    """The arms chosen for roles declared arm="any" (stdout) and reach warnings (stderr)."""
+def _report_compiled(compiled: Any, choices_to_stderr: bool = False) -> None:
+    """The arms chosen for roles declared arm="any" (stdout) and reach warnings (stderr).
+
+    ``choices_to_stderr``: when stdout carries a document (DOT, XML) that tools read.
+    """
     from forethought.architecture.compiler import reachability_warnings
 
     for c in compiled.role_choices:
-        print(f"role {c.role} -> {c.arm} (arm=\"any\": {c.reason})", flush=True)
+        line = f"role {c.role} -> {c.arm} (arm=\"any\": {c.reason})"
+        if choices_to_stderr:
+            _err(line)
+        else:
+            print(line, flush=True)
     for d in reachability_warnings(compiled):
         _err(str(d))
 
@@ -102,8 +109,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from forethought.architecture.runner import load_all
 
     loaded = load_all(args.task, args.embodiment, roles=args.role)
-    _report_compiled(loaded.compiled)
-    print(loaded.compiled.render(args.format))
+    _report_compiled(loaded.compiled, choices_to_stderr=args.format != "ascii")
+    print(loaded.compiled.render(args.format), end="" if args.format != "ascii" else "\n")
     return EXIT_OK
 
 
@@ -370,7 +377,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compile", help="print the behaviour tree of a task on an embodiment")
     c.add_argument("task", metavar="TASK", help="a task file or the name of a shipped task")
     c.add_argument("--embodiment", required=True, help="a shipped embodiment name or a TOML path")
-    c.add_argument("--format", choices=("ascii", "dot"), default="ascii")
+    c.add_argument("--format", choices=("ascii", "dot", "btcpp"), default="ascii",
+                   help="ascii: the tree as text; dot: Graphviz (quoted ids, transitions "
+                   "dashed); btcpp: BehaviorTree.CPP v4 XML with a TreeNodesModel (Groot2 opens "
+                   "it; see docs/task-format.md). Default: %(default)s")
     c.add_argument("--role", action="append", default=[], metavar="ROLE=ARM",
                    help=ROLE_HELP)
     c.set_defaults(func=cmd_compile)

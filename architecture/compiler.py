@@ -260,6 +260,10 @@ class StateMachine(py_trees.composites.Composite):
         super().stop(new_status)
 
 
+#: What :meth:`CompiledTask.render` writes.
+RENDER_FORMATS = ("ascii", "dot", "btcpp")
+
+
 @dataclass
 class CompiledTask:
     """The tree for one task on one embodiment."""
@@ -285,11 +289,16 @@ class CompiledTask:
         return self.binding.outcomes.get("/")
 
     def render(self, fmt: str = "ascii") -> str:
+        """The tree as text: ``ascii`` (py_trees), ``dot`` (Graphviz) or ``btcpp`` (BT.CPP v4)."""
         if fmt == "ascii":
             return str(py_trees.display.ascii_tree(self.root, show_status=False))
+        from forethought.architecture import tree_export  # it imports this module
+
         if fmt == "dot":
-            return str(py_trees.display.dot_tree(self.root).to_string())
-        raise ValueError(f"format: expected 'ascii' or 'dot', got {fmt!r}")
+            return tree_export.to_dot(self)
+        if fmt == "btcpp":
+            return tree_export.to_btcpp(self)
+        raise ValueError(f"format: expected one of {RENDER_FORMATS}, got {fmt!r}")
 
 
 # --------------------------------------------------------------------------- checks
