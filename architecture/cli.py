@@ -8,6 +8,7 @@ Exit codes: 0 the task succeeded (or the input is valid), 1 the task failed,
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import signal
@@ -54,10 +55,35 @@ def _print_input_error(err: InputError) -> None:
 # --------------------------------------------------------------------------- commands
 
 
+def _task_file(arg: str) -> Path:
+    """A task argument as a file: the path itself, or a shipped task of that name.
+
+    Raises :class:`InputError` (naming the shipped tasks and the closest one) for
+    a name that is neither; an existing path that cannot be read as a task (a
+    directory, a FIFO) is left to the loader, which reports it at its location.
+    """
+    path = Path(arg)
+    if path.exists():
+        return path
+    from forethought.statemachines import task_path
+
+    try:
+        return task_path(arg)
+    except FileNotFoundError as err:
+        raise InputError(f"{arg}: error: {err}") from None
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from forethought.architecture.taskformat import validate_files
 
-    problems = validate_files([Path(f) for f in args.files])
+    files: list[Path] = []
+    missing: list[str] = []
+    for f in args.files:
+        try:
+            files.append(_task_file(f))
+        except InputError as err:
+            missing.append(str(err))
+    problems = [*missing, *validate_files(files)]
     for d in problems:
         _err(str(d))
     if problems:
@@ -111,6 +137,36 @@ def cmd_compile(args: argparse.Namespace) -> int:
     loaded = load_all(args.task, args.embodiment, roles=args.role)
     _report_compiled(loaded.compiled, choices_to_stderr=args.format != "ascii")
     print(loaded.compiled.render(args.format), end="" if args.format != "ascii" else "\n")
+    return EXIT_OK
+
+
+def cmd_tasks(args: argparse.Namespace) -> int:
+    """The shipped tasks: name, file, and the first line of their description."""
+    from forethought.architecture.taskformat import load_task
+    from forethought.statemachines import shipped_tasks
+
+    for name, path in shipped_tasks().items():
+        print(f"{name:<20} {path}")
+        _print_wrapped(load_task(path).description)
+    return EXIT_OK
+
+
+def _print_wrapped(text: str, indent: int = 21) -> None:
+    import textwrap
+
+    words = " ".join(text.split())
+    if words:
+        print(textwrap.fill(words, width=100, initial_indent=" " * indent,
+                            subsequent_indent=" " * indent))
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """The shipped scenarios: name, file and description."""
+    from forethought.architecture.scenario import load_scenario, shipped_scenarios
+
+    for name, path in shipped_scenarios().items():
+        print(f"{name:<20} {path}")
+        _print_wrapped(load_scenario(path).description)
     return EXIT_OK
 
 
@@ -365,6 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
         "they are acted.",
     )
     p.add_argument("--version", action="version", version=f"forethought {_version()}")
+    _verbosity_args(p, 0)
     sub = p.add_subparsers(dest="command", required=True)
 
     v = sub.add_parser("validate", help="check task files; print every error as FILE:LINE:COL")
@@ -447,12 +504,65 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("embodiments", help="list the shipped embodiments and their capabilities")
     e.set_defaults(func=cmd_embodiments)
+    t = sub.add_parser("tasks", help="list the shipped tasks (each name works wherever a task "
+                       "file does) with their files")
+    t.set_defaults(func=cmd_tasks)
+    sc = sub.add_parser("scenarios", help="list the shipped scenarios (names for --scenario) "
+                        "with their files and what each perturbs")
+    sc.set_defaults(func=cmd_scenarios)
     plot_parser(sub)
+    for q in sub.choices.values():  # -v / -q also after the command, as people type them
+        _verbosity_args(q, argparse.SUPPRESS)
     return p
+
+
+def _verbosity_args(p: argparse.ArgumentParser, default: Any) -> None:
+    """-v/--verbose and -q/--quiet (those of the spellings the parser does not have yet:
+    ``run --quiet`` also prints only the summary)."""
+    taken = p._option_string_actions
+    verbose = [o for o in ("-v", "--verbose") if o not in taken]
+    quiet = [o for o in ("-q", "--quiet") if o not in taken]
+    if verbose:
+        p.add_argument(*verbose, dest="verbose", action="count", default=default,
+                       help="log more: -v info, -vv debug (the forethought.* loggers, on stderr)")
+    if quiet:
+        p.add_argument(*quiet, dest="quiet", action="count", default=default,
+                       help="log errors only")
+
+
+def configure_logging(verbose: int, quiet: int) -> None:
+    """The ``forethought`` loggers' level: -v info, -vv debug, -q errors only.
+
+    Without either flag nothing is changed: Python's default shows warnings
+    and errors on stderr (and a program embedding us keeps its own settings).
+    """
+    if not verbose and not quiet:
+        return
+    level = min(max(logging.WARNING - 10 * verbose + 10 * quiet, logging.DEBUG), logging.CRITICAL)
+    logger = logging.getLogger("forethought")
+    logger.setLevel(level)
+    if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        logger.addHandler(handler)
+        logger.propagate = False  # one line per record, not a second from the root's handlers
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a record comes (it may be replaced)."""
+
+    @property
+    def stream(self) -> Any:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value: Any) -> None:
+        pass
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    configure_logging(args.verbose, int(args.quiet))
     try:
         return int(args.func(args))
     except InputError as err:
