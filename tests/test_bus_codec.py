@@ -210,9 +210,9 @@ def test_unknown_field_suggests_the_known_one() -> None:
         codec.step_request_from_dict({"comand": None, "n": 1}, KEY)
 
 
-@pytest.mark.parametrize("n", [0, -3, 1.5, True, "2", None, 10_001])
+@pytest.mark.parametrize("n", [0, -3, 1.5, True, "2", None, 1001, 10_000])
 def test_step_count_must_be_a_positive_integer(n: object) -> None:
-    with pytest.raises(BusError, match=r"request.n: expected an integer from 1 to 10000"):
+    with pytest.raises(BusError, match=r"request.n: expected an integer from 1 to 1000 "):
         codec.step_request_from_dict({"command": None, "n": n}, KEY)
 
 

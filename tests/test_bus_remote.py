@@ -143,7 +143,7 @@ def test_plain_client_with_a_bad_request_gets_a_precise_error(bus: Bus) -> None:
     with RobotNode(bus, make_mock(), name="p"):
         with pytest.raises(BusError, match=r"unknown field 'comand' \(did you mean 'command'"):
             bus.query(keys.step, {"comand": None, "n": 1})
-        with pytest.raises(BusError, match=r"request.n: expected an integer from 1 to 10000"):
+        with pytest.raises(BusError, match=r"request.n: expected an integer from 1 to 60 "):
             bus.query(keys.step, {"command": None, "n": 0})
         reply = bus.query(keys.step, {"command": {"grippers": {"left": {
             "width": 0.0, "speed": 0.1, "force": 3.0}}}, "n": 1})

@@ -7,7 +7,7 @@ Public API::
     Bus(listen=(), connect=(), *, lease=1.0, close_timeout=2.0)   # context manager
         .publish(key, obj, *, priority="data")    .publisher(key, *, priority) -> Publisher
         .subscribe(key, *, capacity=1024) -> Subscription   (.get(timeout) -> (key, obj) | None)
-        .serve(key, handler, *, echo=None, capacity=64) -> Service
+        .serve(key, handler, *, echo=None, capacity=64, max_bytes=65536) -> Service
         .query(key, obj=None, *, timeout=1.0) -> obj
         .declare_token(key) -> Token   .watch(key) -> LivelinessWatch   .alive_tokens(key)
         .locators() -> list[str]   .peers() -> list[str]   .release(obj)   .close()

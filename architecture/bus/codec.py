@@ -19,7 +19,8 @@ Arrays are JSON lists of numbers, in the joint order of the embodiment's
                       declare, an unforeseen obstacle: both or neither; size
                       as a task object's: box [x, y, z], cylinder [radius,
                       height], sphere [radius])
-    step request      {"command": RobotCommand | null, "n": int, 1 <= n <= 10000}
+    step request      {"command": RobotCommand | null, "n": int}  (n optional, default 1,
+                       at most 1 s of control periods: info's "max_step_periods")
     error reply       {"kind": "rejected" | "fault" | "bus" | "input" | "error",
                        "type": exception class name, "message": str}
 
@@ -35,11 +36,25 @@ node's command checks (the control arbitrator) that reject it, with a
 Decoding is strict: a missing or unknown field, a wrong type or a wrong
 array length raises :class:`BusError` naming the key expression, the field
 path and what was expected.
+
+Bounded input (issue 9). Whatever a peer sends, :func:`loads` refuses it with
+a located :class:`BusError` before it can cost much: a payload longer than
+the caller's ``max_bytes`` (the services' :data:`MAX_REQUEST_BYTES`) before it
+is copied out of zenoh or parsed; nesting deeper than :data:`MAX_DEPTH`
+before the parser recurses; a number literal longer than
+:data:`MAX_NUMBER_CHARS` (Python parses huge integers in quadratic time and
+refuses those over 4300 digits) or a float literal beyond the float range
+(``1e400``); an object with a duplicated key. The message names the field
+path of the offending value (``request.command.arms.arm.q[2]``). ``n`` of a
+step request is at most one second of control periods of the robot
+(:func:`max_step_periods`).
 """
 
 from __future__ import annotations
 
 import json
+import math
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -83,17 +98,159 @@ def dumps(obj: Any) -> bytes:
     return text.encode("utf-8")
 
 
-def loads(data: bytes | bytearray | memoryview | None, where: str) -> Any:
-    """Decode one UTF-8 JSON payload; ``where`` (a key expression) goes into the error."""
+#: Largest request payload (bytes) a service decodes; a longer one is refused unread.
+#: A step request for two 7-joint arms with grippers weighs under 700 bytes
+#: (bench_bus --hostile prints the figures), so this leaves a hundredfold margin.
+MAX_REQUEST_BYTES = 64 * 1024
+
+#: Deepest nesting of JSON arrays and objects in any payload. The deepest
+#: message of the protocol nests 5 levels (a step request's arm targets), a
+#: trace event about 8; the parser recurses once per level.
+MAX_DEPTH = 32
+
+#: Longest number literal (characters, sign and exponent included). A double
+#: needs at most 24 in its shortest form; a longer literal is padding or an
+#: attack (a 5,000-digit integer costs the parser milliseconds, and Python's
+#: ``int`` refuses more than 4300 digits).
+MAX_NUMBER_CHARS = 64
+
+_STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"')
+_NOT_BRACKETS = bytes(sorted(set(range(256)) - set(b"[]{}")))
+
+
+def loads(data: bytes | bytearray | memoryview | None, where: str, *, root: str = "payload",
+          max_bytes: int | None = None) -> Any:
+    """Decode one UTF-8 JSON payload, within the limits of this module.
+
+    Parameters
+    ----------
+    data : bytes-like or None
+        The payload.
+    where : str
+        The key expression it came on; every error message starts with it.
+    root : str
+        Name of the whole document in field paths (``request``, ``reply``...).
+    max_bytes : int, optional
+        Longest payload accepted (bytes); ``None`` for no cap (replies and
+        samples, whose size the peer we asked chose).
+
+    Raises
+    ------
+    BusError
+        Empty, oversized, not UTF-8, not JSON, nested deeper than
+        :data:`MAX_DEPTH`, a number literal too long or beyond the float
+        range, or a duplicated key; located by field path where it has one.
+    """
     if data is None or len(data) == 0:
         raise BusError(f"{where}: empty payload, expected a JSON document")
+    if max_bytes is not None and len(data) > max_bytes:
+        raise BusError(payload_too_large(where, len(data), max_bytes))
+    raw = bytes(data)
     try:
-        return json.loads(bytes(data).decode("utf-8"))
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise BusError(f"{where}: payload is not UTF-8 text ({exc})") from None
+    # Counting the opening brackets bounds the depth: most payloads need no scan.
+    if raw.count(b"[") + raw.count(b"{") > MAX_DEPTH and (depth := nesting_depth(raw)) > MAX_DEPTH:
+        raise BusError(f"{where}: {root}: nested {depth} levels deep; at most {MAX_DEPTH} "
+                       "levels of arrays and objects")
+    issues: list[_Refused] = []
+    try:
+        value = json.loads(text, object_pairs_hook=lambda pairs: _object(pairs, issues),
+                           parse_int=lambda s: _int(s, issues),
+                           parse_float=lambda s: _float(s, issues))
     except json.JSONDecodeError as exc:
         raise BusError(f"{where}: payload is not JSON: {exc.msg} at line {exc.lineno} "
                        f"column {exc.colno}") from None
+    if issues:
+        path = _path_of(value, issues[0], root) or root
+        raise BusError(f"{where}: {path}: {issues[0].reason}")
+    return value
+
+
+def payload_too_large(where: str, size: int, limit: int) -> str:
+    """The message refusing a payload of ``size`` bytes over ``limit`` on ``where``."""
+    return (f"{where}: payload of {size} bytes is larger than the limit of {limit} bytes; "
+            "nothing of it was read")
+
+
+def nesting_depth(data: bytes) -> int:
+    """How deep the arrays and objects of a JSON text nest; brackets in strings do not count.
+
+    No recursion and no Python loop over the text (a regular expression drops
+    the strings, ``bytes.translate`` keeps the brackets, numpy sums them), so
+    it can run before the parser does. Unbalanced text gives some number; the
+    parser rejects it anyway.
+    """
+    brackets = _STRING.sub(b"", data).translate(None, _NOT_BRACKETS)
+    if not brackets:
+        return 0
+    codes = np.frombuffer(brackets, dtype=np.uint8)
+    steps = np.where((codes == ord("[")) | (codes == ord("{")), 1, -1)
+    return int(np.cumsum(steps).max())
+
+
+class _Refused:
+    """Stands in the parsed document for a refused value until its path is known."""
+
+    __slots__ = ("reason",)
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+
+
+def _refuse(issues: list[_Refused], reason: str) -> _Refused:
+    marker = _Refused(reason)
+    issues.append(marker)
+    return marker
+
+
+def _int(text: str, issues: list[_Refused]) -> int | _Refused:
+    if len(text) > MAX_NUMBER_CHARS:
+        return _refuse(issues, f"integer literal of {len(text)} characters; numbers may have "
+                               f"at most {MAX_NUMBER_CHARS}")
+    return int(text)
+
+
+def _float(text: str, issues: list[_Refused]) -> float | _Refused:
+    if len(text) > MAX_NUMBER_CHARS:
+        return _refuse(issues, f"number literal of {len(text)} characters; numbers may have "
+                               f"at most {MAX_NUMBER_CHARS}")
+    value = float(text)
+    if math.isinf(value):  # a finite literal that overflows; infinity is spelt "Infinity"
+        return _refuse(issues, f"number {text} is beyond the float range (write \"Infinity\" "
+                               "for an infinite value)")
+    return value
+
+
+def _object(pairs: list[tuple[str, Any]], issues: list[_Refused]) -> dict[str, Any] | _Refused:
+    d = dict(pairs)
+    if len(d) == len(pairs):
+        return d
+    seen: set[str] = set()
+    dup = ""
+    for k, _ in pairs:
+        if k in seen:
+            dup = k
+            break
+        seen.add(k)
+    return _refuse(issues, f"duplicate field {dup!r}; each field may appear once")
+
+
+def _path_of(value: Any, target: _Refused, path: str) -> str | None:
+    """The field path of ``target`` inside ``value`` (depth-first, document order)."""
+    if value is target:
+        return path
+    items: Any = ()
+    if isinstance(value, dict):
+        items = ((f"{path}.{k}", v) for k, v in value.items())
+    elif isinstance(value, list):
+        items = ((f"{path}[{i}]", v) for i, v in enumerate(value))
+    for sub, v in items:
+        found = _path_of(v, target, sub)
+        if found is not None:
+            return found
+    return None
 
 
 def _default(obj: Any) -> Any:
@@ -299,21 +456,41 @@ def command_from_dict(d: Any, where: str, path: str = "command") -> RobotCommand
     return RobotCommand(arms=arms, grippers=grippers)
 
 
-#: Most control periods one step request may advance: a peer must not freeze the node.
-MAX_STEP_PERIODS = 10_000
+#: Most simulated (or real) time one step request may advance, s. The episode
+#: steps one control period at a time; a request for thousands of periods would
+#: keep the node busy, and every other client waiting, for seconds.
+MAX_STEP_SECONDS = 1.0
+
+#: Most control periods any step request may advance, whatever the control
+#: period (1 s at 1 kHz); a node's own limit is :func:`max_step_periods`.
+MAX_STEP_PERIODS = 1000
+
+
+def max_step_periods(control_dt: float, seconds: float = MAX_STEP_SECONDS) -> int:
+    """How many control periods of ``control_dt`` s fit in ``seconds`` (at least 1).
+
+    Capped at :data:`MAX_STEP_PERIODS`. A panda at 30 Hz control may step 30
+    periods per request.
+    """
+    if not (math.isfinite(control_dt) and control_dt > 0.0):
+        raise ValueError(f"control_dt: expected a positive number of seconds, got {control_dt!r}")
+    # The epsilon keeps 1.0 / (1 / 30) from flooring to 29.
+    return max(1, min(MAX_STEP_PERIODS, math.floor(seconds / control_dt + 1e-9)))
 
 
 def step_request_to_dict(command: RobotCommand | None, n: int = 1) -> dict[str, Any]:
     return {"command": command_to_dict(command), "n": int(n)}
 
 
-def step_request_from_dict(d: Any, where: str) -> tuple[RobotCommand | None, int]:
-    """Read ``{"command": ..., "n": int >= 1}``; ``n`` defaults to 1 when absent."""
+def step_request_from_dict(d: Any, where: str,
+                           max_n: int = MAX_STEP_PERIODS) -> tuple[RobotCommand | None, int]:
+    """Read ``{"command": ..., "n": int}``; ``n`` defaults to 1, from 1 to ``max_n``."""
     d = _obj(d, where, "request", ("command",), ("n",))
     n = d.get("n", 1)
-    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_STEP_PERIODS:
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= max_n:
         raise _fail(where, "request.n",
-                    f"an integer from 1 to {MAX_STEP_PERIODS} (control periods to advance)", n)
+                    f"an integer from 1 to {max_n} (control periods to advance, at most "
+                    f"{MAX_STEP_SECONDS:g} s)", n)
     return command_from_dict(d["command"], where, "request.command"), n
 
 

@@ -97,6 +97,7 @@ class RobotNode:
         }
         self.info.update(info or {})
         self.info["control_dt"] = float(robot.control_dt)
+        self.info["max_step_periods"] = codec.max_step_periods(float(robot.control_dt))
         self.info["robot"] = name
         self._services: list[Service] = []
         self._telemetry: Publisher | None = None
@@ -203,7 +204,8 @@ class RobotNode:
                 raise
 
     def _on_step(self, request: Any) -> Any:
-        command, n = codec.step_request_from_dict(request, self.keys.step)
+        command, n = codec.step_request_from_dict(request, self.keys.step,
+                                                  self.info["max_step_periods"])
         state = self._call("step", lambda: self.robot.step(command, n))
         self.steps += 1
         return codec.state_to_dict(state)

@@ -2,10 +2,12 @@
 
 Rules it enforces (DESIGN.md "Bus", LIBRARY-NOTES "eclipse-zenoh"):
 
-* Zenoh callbacks only hand data over: queries go to a bounded FIFO channel
-  read by a worker thread this module owns (:meth:`Bus.serve`); samples and
+* Zenoh callbacks only hand data over: queries go to a bounded queue read by
+  a worker thread this module owns (:meth:`Bus.serve`); samples and
   liveliness changes are put on a Python queue or flip an event. No callback
-  blocks, sleeps or publishes.
+  blocks, sleeps or publishes. The one exception is a query refused on
+  arrival (too large, or the queue full): its short error reply is sent from
+  the callback, so that the payload is let go at once (:class:`Service`).
 * Control traffic (queries) travels at interactive priority, express;
   publications (telemetry, episode events) use congestion control ``Drop`` at
   data priorities, so a slow watcher can never stall the robot loop.
@@ -83,27 +85,67 @@ class Service:
     error reply ``{"kind", "type", "message"}`` (codec.error_to_dict) and the
     service keeps serving. ``echo`` (optional) also publishes every successful
     reply payload, after the reply has gone out.
+
+    Bounded input (issue 9): zenoh hands each query to :meth:`_on_query` on
+    the thread of the link it came in on. There a payload longer than
+    ``max_bytes`` (default :data:`codec.MAX_REQUEST_BYTES`) is refused at
+    once, by its length, without being copied or parsed, and so is a query
+    that finds ``capacity`` queries already waiting; only the rest are
+    queued for the worker, which decodes each within the codec's limits. A
+    flood of hostile queries therefore costs the worker at most ``capacity``
+    decodes of at most ``max_bytes`` each ahead of a legitimate query, and
+    ``refused`` counts what was turned away in the callback.
     """
 
     def __init__(self, session: zenoh.Session, key: str, handler: Handler, *,
-                 echo: Publisher | None = None, capacity: int = 64) -> None:
+                 echo: Publisher | None = None, capacity: int = 64,
+                 max_bytes: int = codec.MAX_REQUEST_BYTES) -> None:
+        if capacity < 1:
+            raise ValueError(f"capacity: expected at least 1 waiting query, got {capacity}")
+        if max_bytes < 1:
+            raise ValueError(f"max_bytes: expected at least 1 byte, got {max_bytes}")
         self.key = key
+        self.capacity = capacity
+        self.max_bytes = max_bytes
+        self.refused = {"oversized": 0, "busy": 0}
         self._handler = handler
         self._echo = echo
         self._closing = False
-        self._queryable = session.declare_queryable(
-            key, zenoh.handlers.FifoChannel(capacity), complete=True)
-        # Read the channel, not the Queryable: undeclaring a Queryable that another
-        # thread is blocked in recv() on fails with pyo3's "Already borrowed".
-        self._channel = self._queryable.handler
+        # Unbounded as a Queue so that close() can always add its sentinel; the
+        # capacity is enforced in _on_query.
+        self._queue: queue.Queue[zenoh.Query | None] = queue.Queue()
+        self._queryable = session.declare_queryable(key, self._on_query, complete=True)
         self._thread = threading.Thread(target=self._run, name=f"bus-serve {key}", daemon=True)
         self._thread.start()
 
+    def _on_query(self, query: zenoh.Query) -> None:
+        """zenoh's thread: queue the query, or refuse it at once by its size or the queue's.
+
+        A refusal is answered here, not queued, because a queued query keeps
+        its payload (up to whatever zenoh accepted) alive until answered. The
+        error reply is a few hundred bytes, sent on the querier's own link.
+        """
+        try:
+            payload = query.payload
+            size = 0 if payload is None else len(payload)
+            if size > self.max_bytes:
+                self.refused["oversized"] += 1
+                _reply_error(query, BusError(codec.payload_too_large(self.key, size,
+                                                                     self.max_bytes)), self.key)
+            elif self._queue.qsize() >= self.capacity:
+                self.refused["busy"] += 1
+                _reply_error(query, BusError(
+                    f"{self.key}: busy: {self.capacity} queries are already waiting; "
+                    "try again later"), self.key)
+            else:
+                self._queue.put_nowait(query)
+        except Exception as exc:  # never raise into zenoh
+            log.warning("query on %s dropped: %s", self.key, exc)
+
     def _run(self) -> None:
         while True:
-            try:
-                query = self._channel.recv()
-            except zenoh.ZError:  # channel closed: the queryable was undeclared
+            query = self._queue.get()
+            if query is None:  # close() was called
                 return
             with query:  # dropping the query finalizes it for the querier
                 self._answer(query)
@@ -114,13 +156,10 @@ class Service:
                 raise BusError(f"{self.key}: the service is stopping")
             payload = query.payload
             request = None if payload is None or len(payload) == 0 else codec.loads(
-                payload.to_bytes(), self.key)
+                payload.to_bytes(), self.key, root="request", max_bytes=self.max_bytes)
             data = codec.dumps(self._handler(request))
         except Exception as exc:  # every failure goes back to the querier, not up
-            try:
-                query.reply_err(codec.dumps(codec.error_to_dict(exc)), encoding=_JSON)
-            except zenoh.ZError as zexc:
-                log.debug("error reply on %s failed: %s", self.key, zexc)
+            _reply_error(query, exc, self.key)
             return
         try:
             query.reply(self.key, data, encoding=_JSON)
@@ -135,11 +174,19 @@ class Service:
         self._closing = True
         with contextlib.suppress(zenoh.ZError):
             self._queryable.undeclare()
+        self._queue.put(None)
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout)
             if self._thread.is_alive():
                 log.warning("worker of %s still busy after %.1f s; left behind", self.key,
                             timeout)
+
+
+def _reply_error(query: zenoh.Query, exc: BaseException, key: str) -> None:
+    try:
+        query.reply_err(codec.dumps(codec.error_to_dict(exc)), encoding=_JSON)
+    except zenoh.ZError as zexc:
+        log.debug("error reply on %s failed: %s", key, zexc)
 
 
 class Subscription:
@@ -163,7 +210,7 @@ class Subscription:
             key, data = self._queue.get(timeout=timeout)
         except queue.Empty:
             return None
-        return key, codec.loads(data, key)
+        return key, codec.loads(data, key, root="sample")
 
     def close(self) -> None:
         with contextlib.suppress(zenoh.ZError):
@@ -370,11 +417,15 @@ class Bus:
     # ----------------------------------------------------------------- query / serve
 
     def serve(self, key: str, handler: Handler, *, echo: Publisher | None = None,
-              capacity: int = 64) -> Service:
-        """Answer queries on ``key`` with ``handler`` on a worker thread (see :class:`Service`)."""
+              capacity: int = 64, max_bytes: int = codec.MAX_REQUEST_BYTES) -> Service:
+        """Answer queries on ``key`` with ``handler`` on a worker thread (see :class:`Service`).
+
+        At most ``capacity`` queries wait; a request payload over ``max_bytes``
+        is refused unread with a ``bus`` error reply.
+        """
         self._check_open()
-        return self._own(
-            Service(self._session, key, handler, echo=echo, capacity=capacity))
+        return self._own(Service(self._session, key, handler, echo=echo, capacity=capacity,
+                                 max_bytes=max_bytes))
 
     def query(self, key: str, obj: Any = None, *, timeout: float = 1.0) -> Any:
         """Send ``obj`` (JSON-able, or ``None`` for no payload) to ``key``; return the reply.
@@ -400,7 +451,7 @@ class Bus:
             raise BusError(f"{key}: no reply (no robot node or service answers this key, "
                            "or it went away during the query)") from None
         if reply.ok is not None:
-            return codec.loads(reply.ok.payload.to_bytes(), key)
+            return codec.loads(reply.ok.payload.to_bytes(), key, root="reply")
         err = reply.err
         data = b"" if err is None else err.payload.to_bytes()
         if data == b"Timeout":  # zenoh's own error reply when the query timed out
