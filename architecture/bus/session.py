@@ -108,6 +108,7 @@ class Service:
         self.capacity = capacity
         self.max_bytes = max_bytes
         self.refused = {"oversized": 0, "busy": 0}
+        self.refusal_max_s = 0.0  # longest refusal in the callback, s (for bench_bus)
         self._handler = handler
         self._echo = echo
         self._closing = False
@@ -125,6 +126,7 @@ class Service:
         its payload (up to whatever zenoh accepted) alive until answered. The
         error reply is a few hundred bytes, sent on the querier's own link.
         """
+        t0 = time.perf_counter()
         try:
             payload = query.payload
             size = 0 if payload is None else len(payload)
@@ -139,8 +141,10 @@ class Service:
                     "try again later"), self.key)
             else:
                 self._queue.put_nowait(query)
+                return
         except Exception as exc:  # never raise into zenoh
             log.warning("query on %s dropped: %s", self.key, exc)
+        self.refusal_max_s = max(self.refusal_max_s, time.perf_counter() - t0)
 
     def _run(self) -> None:
         while True:
@@ -457,6 +461,26 @@ class Bus:
         if data == b"Timeout":  # zenoh's own error reply when the query timed out
             raise BusError(f"{key}: no reply within {timeout:g} s")
         raise codec.error_from_payload(data, key)
+
+    def query_bytes(self, key: str, payload: bytes | None = None, *,
+                    timeout: float = 1.0) -> tuple[bool, bytes]:
+        """Send raw ``payload`` bytes to ``key``: ``(ok, reply payload)``, nothing decoded.
+
+        For tests and benchmarks that speak to a service as an arbitrary
+        (perhaps hostile) client would; ``ok`` is False for an error reply.
+        Raises BusError if no reply came.
+        """
+        self._check_open()
+        try:
+            reply = self._session.get(
+                key, payload=payload, timeout=timeout,
+                consolidation=zenoh.ConsolidationMode.NONE,
+                priority=_PRIORITY["control"], express=True).recv()
+        except zenoh.ZError:
+            raise BusError(f"{key}: no reply") from None
+        if reply.ok is not None:
+            return True, reply.ok.payload.to_bytes()
+        return False, b"" if reply.err is None else reply.err.payload.to_bytes()
 
     # ----------------------------------------------------------------- liveliness
 
