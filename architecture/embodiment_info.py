@@ -1,13 +1,16 @@
-"""What an embodiment offers: derived capabilities, a printable summary, role remapping."""
+"""What an embodiment offers: derived capabilities, a printable summary, the limits a
+robot node publishes, role remapping."""
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import Any
 
 from forethought.architecture.configcheck import fmt_number
 from forethought.architecture.interfaces import ArmSpec, EmbodimentSpec, GripperSpec
 from forethought.architecture.interfaces.errors import Diagnostic, EmbodimentError, did_you_mean
+from forethought.architecture.interfaces.geometry import max_joint_steps
 
 
 def derive_capabilities(arms: Sequence[ArmSpec],
@@ -54,6 +57,45 @@ def embodiment_summary(spec: EmbodimentSpec) -> str:
             f"{k} = {' then '.join(v)}" for k, v in spec.substitutions.items()))
     lines.append("  capabilities: " + ", ".join(sorted(spec.capabilities)))
     return "\n".join(lines)
+
+
+def limits_info(spec: EmbodimentSpec) -> dict[str, Any]:
+    """The command limits of ``spec`` as the robot node's ``info`` publishes them (docs/bus.md).
+
+    What the control arbitrator checks each command against, so that a
+    client can plan inside them. Per arm, in the order of its ``joints``:
+    ``lower``/``upper`` joint positions (rad), ``velocity`` limits (rad/s; a
+    commanded ``dq`` may reach ``rate_margin`` times that), ``effort`` (N m)
+    and ``max_step`` (rad per control period, the command rate limit,
+    ``geometry.max_joint_steps``). Per gripper, keyed by its arm's name:
+    ``min_width``/``max_width`` (m), ``max_force`` (N) and ``max_speed`` (m/s
+    of the width). Plain floats and lists, ready for JSON.
+    """
+    c = spec.controller
+    return {
+        "arms": {
+            a.name: {
+                "joints": list(a.joints),
+                "lower": [float(x) for x in a.lower],
+                "upper": [float(x) for x in a.upper],
+                "velocity": [float(x) for x in a.velocity_limits],
+                "effort": [float(x) for x in a.effort_limits],
+                "max_step": list(max_joint_steps(a, c)),
+            }
+            for a in spec.arms
+        },
+        "grippers": {
+            g.arm: {
+                "name": g.name,
+                "min_width": float(g.min_width),
+                "max_width": float(g.max_width),
+                "max_force": float(g.max_force),
+                "max_speed": float(g.max_speed),
+            }
+            for g in spec.grippers
+        },
+        "rate_margin": float(c.rate_margin),
+    }
 
 
 def with_roles(spec: EmbodimentSpec, items: Sequence[str],

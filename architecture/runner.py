@@ -22,7 +22,7 @@ import numpy as np
 
 from forethought.architecture.compiler import CompiledTask, compile_task
 from forethought.architecture.embodiment import load_embodiment
-from forethought.architecture.embodiment_info import with_roles
+from forethought.architecture.embodiment_info import limits_info, with_roles
 from forethought.architecture.executor import Episode, EpisodeOptions, EpisodeResult, StateReport
 from forethought.architecture.interfaces import (
     EmbodimentSpec,
@@ -191,6 +191,7 @@ def robot_info(loaded: Loaded, seed: int) -> dict[str, Any]:
         "task": loaded.task.name,
         "scenario": loaded.scenario.name,
         "seed": seed,
+        "limits": limits_info(loaded.embodiment),
     }
 
 
