@@ -209,3 +209,143 @@ def test_node_publishes_its_step_limit(node_and_raw: tuple[RobotNode, zenoh.Sess
     with pytest.raises(BusError, match=r"request\.n: expected an integer from 1 to 60"):
         remote.step(None, 61)
     assert robot_keys("r").step == node.keys.step
+
+
+# --------------------------------------------------------------------------- a flood during an episode
+
+
+def _flood(bus: Bus, stop: threading.Event, kinds: list[str]) -> None:
+    """Send hostile requests round robin until ``stop``; record each reply's kind."""
+    k = robot_keys("robot")
+    payloads = [(k.step, payload) for _what, payload, _ in HOSTILE]
+    # Other keys too, but nothing their handlers would accept: an n=10000 request is
+    # valid JSON, and a valid observe or shutdown query would change the episode.
+    payloads += [(key, payload) for key in (k.state, k.observe, k.info, k.shutdown)
+                 for what, payload, _ in HOSTILE if what != "n = 10000"]
+    i = 0
+    while not stop.is_set():
+        key, payload = payloads[i % len(payloads)]
+        i += 1
+        ok, reply = bus.query_bytes(key, payload, timeout=BOUND)
+        kinds.append("accepted" if ok else json.loads(reply)["kind"])
+
+
+@pytest.mark.slow
+def test_a_flood_during_an_episode_leaves_its_trace_as_recorded(tmp_path) -> None:
+    """Deliver 4's test: the episode's trace equals the golden one of the same seed.
+
+    The node serves the simulated reality on a listening session; the driver
+    and the attacker are two other sessions connected over loopback TCP. Costs
+    one pick-and-place episode (about 20 s here) plus the flood's load.
+    """
+    from test_golden_traces import GOLDEN, _comparable
+
+    from forethought.architecture.runner import (
+        REPLY_TIMEOUT,
+        ROBOT_NAME,
+        TimedRobot,
+        load_all,
+        reality_rng,
+        robot_info,
+        run_episode,
+    )
+    from forethought.architecture.trace import read_trace
+    from forethought.simulator.reality import build_reality
+
+    stem = "pick_and_place-panda-nominal-seed0"
+    loaded = load_all("pick_and_place", "panda", "nominal")
+    world = build_reality(loaded.embodiment, loaded.task.scene, loaded.scenario, reality_rng(0))
+    stop = threading.Event()
+    kinds: list[str] = []
+    node_bus = Bus(listen=["tcp/127.0.0.1:0"])
+    try:
+        node = RobotNode(node_bus, TimedRobot(world), name=ROBOT_NAME,
+                         info=robot_info(loaded, 0)).start()
+        with Bus(connect=node_bus.locators()) as driver, \
+                Bus(connect=node_bus.locators()) as attacker:
+            robot = RemoteRobot(driver, ROBOT_NAME, timeout=REPLY_TIMEOUT)
+            flooder = threading.Thread(target=_flood, args=(attacker, stop, kinds),
+                                       daemon=True)
+            flooder.start()
+            result = run_episode(loaded, robot, seed=0, trace_path=tmp_path / "trace.jsonl")
+            stop.set()
+            flooder.join(BOUND)
+        refused = {s.key: dict(s.refused) for s in node._services}
+        node.stop()
+    finally:
+        stop.set()
+        world.close()
+        assert run_bounded(node_bus.close, BOUND)[0], "Bus.close hung"
+    assert result.success
+    assert len(kinds) > 50 and set(kinds) == {"bus"}, (len(kinds), set(kinds))
+    assert refused[node.keys.step]["oversized"] > 0 and refused[node.keys.step]["busy"] == 0
+    recorded = [json.loads(line) for line in (GOLDEN / f"{stem}.jsonl").read_text().splitlines()]
+    actual = [json.loads(json.dumps(e))
+              for e in _comparable(read_trace(tmp_path / "trace.jsonl").events)]
+    assert len(actual) == len(recorded)
+    for got, want in zip(actual, recorded, strict=True):
+        assert got == want, f"event {want.get('seq')} ({want.get('event')}) differs"
+
+
+# --------------------------------------------------------------------------- published limits
+
+
+@pytest.mark.parametrize("embodiment", ["panda", "iiwa_wsg50", "dual_panda"])
+def test_published_limits_are_the_ones_the_robot_enforces(embodiment: str) -> None:
+    """Just inside each published limit a command passes the arbitrator; just beyond, not."""
+    import numpy as np
+
+    from forethought.architecture.embodiment import load_embodiment
+    from forethought.architecture.embodiment_info import limits_info
+    from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
+    from forethought.architecture.interfaces.errors import CommandRejected
+    from forethought.simulator.arbitrator import ControlArbitrator
+
+    spec = load_embodiment(embodiment)
+    limits = json.loads(json.dumps(limits_info(spec)))  # as a client reads it
+    assert set(limits["arms"]) == {a.name for a in spec.arms}
+    assert set(limits["grippers"]) == {g.arm for g in spec.grippers}
+    eps = 1e-4
+    for name, arm in limits["arms"].items():
+        home = np.array(next(a.home for a in spec.arms if a.name == name))
+        measured = {a.name: np.array(a.home) for a in spec.arms}
+        for i in range(len(arm["joints"])):
+            step = arm["max_step"][i]
+            for delta, ok in ((step - eps, True), (step + eps, False)):
+                q = home.copy()
+                q[i] += delta if q[i] + delta <= arm["upper"][i] else -delta
+                arb = ControlArbitrator(spec)
+                cmd = RobotCommand(arms={name: ArmCommand(q=q)})
+                if ok:
+                    arb.check(cmd, measured)
+                else:
+                    with pytest.raises(CommandRejected, match="per period"):
+                        arb.check(cmd, measured)
+        vmax = arm["velocity"][0] * limits["rate_margin"]
+        for dq0, ok in ((vmax - eps, True), (vmax + eps, False)):
+            dq = np.zeros(len(home))
+            dq[0] = dq0
+            cmd = RobotCommand(arms={name: ArmCommand(q=home, dq=dq)})
+            if ok:
+                ControlArbitrator(spec).check(cmd, measured)
+            else:
+                with pytest.raises(CommandRejected, match="velocity"):
+                    ControlArbitrator(spec).check(cmd, measured)
+        arb = ControlArbitrator(spec)
+        i = len(arm["joints"]) - 1
+        for limit, sign in ((arm["upper"][i], 1), (arm["lower"][i], -1)):
+            arb.targets[name].q[i] = limit  # rate limit out of the way: the target sits there
+            at, beyond = home.copy(), home.copy()
+            at[i], beyond[i] = limit, limit + sign * eps
+            arb.check(RobotCommand(arms={name: ArmCommand(q=at)}), measured)
+            with pytest.raises(CommandRejected, match="outside its limits"):
+                arb.check(RobotCommand(arms={name: ArmCommand(q=beyond)}), measured)
+    for arm_name, g in limits["grippers"].items():
+        arb = ControlArbitrator(spec)
+        ok = GripperCommand(width=g["min_width"], speed=g["max_speed"], force=g["max_force"])
+        arb.check(RobotCommand(grippers={arm_name: ok}), {})
+        for bad in (GripperCommand(g["max_width"] + eps, g["max_speed"], g["max_force"]),
+                    GripperCommand(g["min_width"], g["max_speed"] + eps, g["max_force"]),
+                    GripperCommand(g["min_width"], g["max_speed"], g["max_force"] + eps)):
+            with pytest.raises(CommandRejected, match="outside"):
+                arb.check(RobotCommand(grippers={arm_name: bad}), {})
