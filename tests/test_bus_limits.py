@@ -211,7 +211,7 @@ def test_node_publishes_its_step_limit(node_and_raw: tuple[RobotNode, zenoh.Sess
     assert robot_keys("r").step == node.keys.step
 
 
-# --------------------------------------------------------------------------- a flood during an episode
+# -------------------------------------------------------------------- a flood during an episode
 
 
 def _flood(bus: Bus, stop: threading.Event, kinds: list[str]) -> None:
