@@ -112,6 +112,7 @@ class Service:
         self._handler = handler
         self._echo = echo
         self._closing = False
+        self._close_lock = threading.Lock()
         # Unbounded as a Queue so that close() can always add its sentinel; the
         # capacity is enforced in _on_query.
         self._queue: queue.Queue[zenoh.Query | None] = queue.Queue()
@@ -174,10 +175,19 @@ class Service:
             self._echo.put_bytes(data)
 
     def close(self, timeout: float = 2.0) -> None:
-        """Stop accepting queries, answer the queued ones with an error, join the worker."""
-        self._closing = True
-        with contextlib.suppress(zenoh.ZError):
-            self._queryable.undeclare()
+        """Stop accepting queries, answer the queued ones with an error, join the worker.
+
+        Safe to call from several threads (a node stopping itself after a
+        ``shutdown`` query while its bus closes): the first undeclares, the
+        others return; two concurrent undeclares fail with pyo3's "Already
+        borrowed".
+        """
+        with self._close_lock:
+            if self._closing:
+                return
+            self._closing = True
+            with contextlib.suppress(zenoh.ZError):
+                self._queryable.undeclare()
         self._queue.put(None)
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout)
