@@ -55,6 +55,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import threading
 from collections.abc import Mapping
 from typing import Any
 
@@ -116,6 +117,28 @@ MAX_NUMBER_CHARS = 64
 
 _STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"')
 _NOT_BRACKETS = bytes(sorted(set(range(256)) - set(b"[]{}")))
+# Number characters, classified by bytes.translate (C speed, unlike a regular
+# expression here): digits "1", signs "s", "." ".", exponents "e", the rest " ".
+# An exponent of three digits or more, or a run of number characters longer
+# than a number may be, is then a substring search; only if one is found do
+# the (slower, per-number) parse hooks run.
+_NUMBER_CLASSES = bytes(
+    ord("1") if 48 <= b <= 57 else ord("s") if b in b"+-" else ord(".") if b == ord(".")
+    else ord("e") if b in b"eE" else ord(" ") for b in range(256))
+_ANY_NUMBER_CHAR = bytes(ord("1") if b in b"1se." else b for b in range(256))
+_LONG_RUN = b"1" * (MAX_NUMBER_CHARS + 1)
+
+
+def _suspect_numbers(data: bytes) -> bool:
+    """Whether ``data`` may hold a number literal too long or beyond the float range.
+
+    Errs towards True (strings are not told apart from numbers): then the
+    exact checks of the parse hooks decide.
+    """
+    classes = data.translate(_NUMBER_CLASSES)
+    if b"e111" in classes or b"es111" in classes:
+        return True
+    return len(classes) > MAX_NUMBER_CHARS and _LONG_RUN in classes.translate(_ANY_NUMBER_CHAR)
 
 
 def loads(data: bytes | bytearray | memoryview | None, where: str, *, root: str = "payload",
@@ -155,10 +178,11 @@ def loads(data: bytes | bytearray | memoryview | None, where: str, *, root: str 
         raise BusError(f"{where}: {root}: nested {depth} levels deep; at most {MAX_DEPTH} "
                        "levels of arrays and objects")
     issues: list[_Refused] = []
+    _parsing.issues = issues
+    # Every literal short and every exponent small: the parser's own numbers will do.
+    decoder = _CHECKING_NUMBERS if _suspect_numbers(raw) else _CHECKING_KEYS
     try:
-        value = json.loads(text, object_pairs_hook=lambda pairs: _object(pairs, issues),
-                           parse_int=lambda s: _int(s, issues),
-                           parse_float=lambda s: _float(s, issues))
+        value = decoder.decode(text)
     except json.JSONDecodeError as exc:
         raise BusError(f"{where}: payload is not JSON: {exc.msg} at line {exc.lineno} "
                        f"column {exc.colno}") from None
@@ -199,31 +223,36 @@ class _Refused:
         self.reason = reason
 
 
-def _refuse(issues: list[_Refused], reason: str) -> _Refused:
+#: The refusals of the document being parsed by this thread (the hooks of the
+#: shared decoders below cannot take arguments).
+_parsing = threading.local()
+
+
+def _refuse(reason: str) -> _Refused:
     marker = _Refused(reason)
-    issues.append(marker)
+    _parsing.issues.append(marker)
     return marker
 
 
-def _int(text: str, issues: list[_Refused]) -> int | _Refused:
+def _int(text: str) -> int | _Refused:
     if len(text) > MAX_NUMBER_CHARS:
-        return _refuse(issues, f"integer literal of {len(text)} characters; numbers may have "
+        return _refuse(f"integer literal of {len(text)} characters; numbers may have "
                                f"at most {MAX_NUMBER_CHARS}")
     return int(text)
 
 
-def _float(text: str, issues: list[_Refused]) -> float | _Refused:
+def _float(text: str) -> float | _Refused:
     if len(text) > MAX_NUMBER_CHARS:
-        return _refuse(issues, f"number literal of {len(text)} characters; numbers may have "
+        return _refuse(f"number literal of {len(text)} characters; numbers may have "
                                f"at most {MAX_NUMBER_CHARS}")
     value = float(text)
     if math.isinf(value):  # a finite literal that overflows; infinity is spelt "Infinity"
-        return _refuse(issues, f"number {text} is beyond the float range (write \"Infinity\" "
+        return _refuse(f"number {text} is beyond the float range (write \"Infinity\" "
                                "for an infinite value)")
     return value
 
 
-def _object(pairs: list[tuple[str, Any]], issues: list[_Refused]) -> dict[str, Any] | _Refused:
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any] | _Refused:
     d = dict(pairs)
     if len(d) == len(pairs):
         return d
@@ -234,7 +263,14 @@ def _object(pairs: list[tuple[str, Any]], issues: list[_Refused]) -> dict[str, A
             dup = k
             break
         seen.add(k)
-    return _refuse(issues, f"duplicate field {dup!r}; each field may appear once")
+    return _refuse(f"duplicate field {dup!r}; each field may appear once")
+
+
+# Built once: json.loads with hooks builds a decoder per call, which costs more
+# than parsing a step reply.
+_CHECKING_KEYS = json.JSONDecoder(object_pairs_hook=_object)
+_CHECKING_NUMBERS = json.JSONDecoder(object_pairs_hook=_object, parse_int=_int,
+                                     parse_float=_float)
 
 
 def _path_of(value: Any, target: _Refused, path: str) -> str | None:
