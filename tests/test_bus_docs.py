@@ -174,3 +174,43 @@ def test_every_documented_message_round_trips_through_a_node(
         assert sample is not None, f"{ex.where()}: nothing was published on {leaf}"
         diff = shape_diff(sample[1], ex.value, "sample")
         assert diff is None, f"{ex.where()}: {diff}"
+
+
+def test_the_driving_example_runs_against_a_node(tmp_path: Path) -> None:
+    """The page's "Driving the robot with plain zenoh-python" script, run as written.
+
+    Against a node around a toy robot (two 3-joint arms) that refuses
+    non-finite targets as the arbitrator does; only ENDPOINT and the robot's
+    name are changed. About 2 s (a subprocess importing zenoh).
+    """
+    import subprocess
+    import sys
+
+    from bus_support import RejectingRobot, make_mock
+
+    from forethought.architecture.bus.server import RobotNode
+
+    doc = DOC.read_text()
+    section = doc[doc.index("## Driving the robot with plain zenoh-python"):]
+    script = re.search(r"```python\n(.*?)```", section, re.S)
+    assert script is not None, "docs/bus.md: the driving example is gone"
+    with Bus(listen=["tcp/127.0.0.1:0"]) as node_bus, \
+            RobotNode(node_bus, RejectingRobot(make_mock()), name="toy") as node:
+        (endpoint,) = node_bus.locators()
+        text = script.group(1)
+        for old, new in (('ENDPOINT = "tcp/127.0.0.1:7447"', f"ENDPOINT = {endpoint!r}"),
+                         ('ROBOT = "forethought/robot/robot"', 'ROBOT = "forethought/robot/toy"')):
+            assert old in text, f"docs/bus.md: the driving example no longer has {old}"
+            text = text.replace(old, new)
+        path = tmp_path / "drive.py"
+        path.write_text(text)
+        run = subprocess.run([sys.executable, str(path)], capture_output=True, text=True,
+                             timeout=60)
+        steps = node.steps
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert lines[0].startswith("robot: toy2 control_dt 0.0166"), lines
+    # 20 periods of 1/60 s; the first joint of arm 'left' from its home 0.1 rad by 0.05 rad
+    assert re.match(r"t=0\.333 s  q0=0\.150 rad  width=0\.0\d+ m$", lines[1]), lines
+    assert lines[2].startswith('refused as expected: step: {"kind":"rejected"'), lines
+    assert steps == 20

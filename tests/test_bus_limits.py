@@ -349,3 +349,15 @@ def test_published_limits_are_the_ones_the_robot_enforces(embodiment: str) -> No
                     GripperCommand(g["min_width"], g["max_speed"], g["max_force"] + eps)):
             with pytest.raises(CommandRejected, match="outside"):
                 arb.check(RobotCommand(grippers={arm_name: bad}), {})
+
+
+def test_number_length_limit_is_exact_on_both_paths() -> None:
+    """The cheap pre-scan only chooses the parser; the limit itself is exact."""
+    at = "0." + "1" * (codec.MAX_NUMBER_CHARS - 2)
+    over = at + "1"
+    assert _loads(f'{{"q": [{at}]}}') == {"q": [float(at)]}
+    with pytest.raises(BusError, match=r"request\.q\[0\]: number literal of 65 characters"):
+        _loads(f'{{"q": [{over}]}}')
+    # a long run of digits inside a string takes the checking path, and passes
+    assert _loads(f'{{"id": "{"7" * 100}", "q": [1e308, 5e-324]}}') == {
+        "id": "7" * 100, "q": [1e308, 5e-324]}
