@@ -246,7 +246,8 @@ def _attack(endpoint: str) -> None:
         kinds = _hostile_requests()
         while not stop.is_set():
             _label, payload, _reps = kinds[sent % len(kinds)]
-            bus.query_bytes(key, payload, timeout=ATTACK_TIMEOUT)
+            # a short wait: where zenoh drops the 100 MB message (--rx-max) nobody replies
+            bus.query_bytes(key, payload, timeout=1.0)
             sent += 1
         print(json.dumps({"sent": sent}), flush=True)
 
