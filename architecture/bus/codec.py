@@ -100,13 +100,14 @@ def dumps(obj: Any) -> bytes:
 
 
 #: Largest request payload (bytes) a service decodes; a longer one is refused unread.
-#: A step request for two 7-joint arms with grippers weighs under 700 bytes
-#: (bench_bus --hostile prints the figures), so this leaves a hundredfold margin.
+#: A step request for two 7-joint arms with grippers weighs about 730 bytes
+#: (bench_bus --hostile prints the figures): a margin of almost a hundred.
 MAX_REQUEST_BYTES = 64 * 1024
 
 #: Deepest nesting of JSON arrays and objects in any payload. The deepest
-#: message of the protocol nests 5 levels (a step request's arm targets), a
-#: trace event about 8; the parser recurses once per level.
+#: message of the protocol nests 5 levels (a step request's arm targets), the
+#: trace events published on the bus fewer than 8; the parser recurses once per
+#: level.
 MAX_DEPTH = 32
 
 #: Longest number literal (characters, sign and exponent included). A double
@@ -237,18 +238,18 @@ def _refuse(reason: str) -> _Refused:
 def _int(text: str) -> int | _Refused:
     if len(text) > MAX_NUMBER_CHARS:
         return _refuse(f"integer literal of {len(text)} characters; numbers may have "
-                               f"at most {MAX_NUMBER_CHARS}")
+                       f"at most {MAX_NUMBER_CHARS}")
     return int(text)
 
 
 def _float(text: str) -> float | _Refused:
     if len(text) > MAX_NUMBER_CHARS:
         return _refuse(f"number literal of {len(text)} characters; numbers may have "
-                               f"at most {MAX_NUMBER_CHARS}")
+                       f"at most {MAX_NUMBER_CHARS}")
     value = float(text)
     if math.isinf(value):  # a finite literal that overflows; infinity is spelt "Infinity"
         return _refuse(f"number {text} is beyond the float range (write \"Infinity\" "
-                               "for an infinite value)")
+                       "for an infinite value)")
     return value
 
 
