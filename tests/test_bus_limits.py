@@ -361,3 +361,15 @@ def test_number_length_limit_is_exact_on_both_paths() -> None:
     # a long run of digits inside a string takes the checking path, and passes
     assert _loads(f'{{"id": "{"7" * 100}", "q": [1e308, 5e-324]}}') == {
         "id": "7" * 100, "q": [1e308, 5e-324]}
+
+
+def test_replies_are_read_within_the_same_limits() -> None:
+    """A reply (from a node that is not ours) with a duplicate key: a located error, 'reply'."""
+    with Bus() as bus:
+        queryable = bus._session.declare_queryable(
+            "test/odd", lambda q: q.reply("test/odd", b'{"time": 1.0, "arms": {"a": 1, "a": 2}}'))
+        try:
+            with pytest.raises(BusError, match=r"^test/odd: reply\.arms: duplicate field 'a'"):
+                bus.query("test/odd", timeout=BOUND)
+        finally:
+            queryable.undeclare()
