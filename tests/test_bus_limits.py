@@ -226,8 +226,13 @@ def _flood(bus: Bus, stop: threading.Event, kinds: list[str]) -> None:
     while not stop.is_set():
         key, payload = payloads[i % len(payloads)]
         i += 1
-        ok, reply = bus.query_bytes(key, payload, timeout=BOUND)
-        kinds.append("accepted" if ok else json.loads(reply)["kind"])
+        try:
+            ok, reply = bus.query_bytes(key, payload, timeout=BOUND)
+        except BusError as exc:  # recorded, so that the test says what happened
+            kinds.append(f"no reply: {exc}")
+            continue
+        kinds.append("accepted" if ok else "zenoh timeout" if reply == b"Timeout"
+                     else json.loads(reply)["kind"])
 
 
 @pytest.mark.slow
