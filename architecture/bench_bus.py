@@ -1,7 +1,8 @@
 """Step round-trip latency of the bus, and the node under hostile input (benchmarks, not tests).
 
-Run ``python -m forethought.architecture.bench_bus [N]``, or with ``--hostile``
-for the bounded-input figures of issue 9 (see :func:`measure_hostile`). It drives a MockRobot (a
+Run ``python -m forethought.architecture.bench_bus [N]``, or with
+``--hostile [--sim] [--rx-max BYTES] [N]`` for the bounded-input figures of
+issue 9 (see :func:`measure_hostile`). It drives a MockRobot (a
 7-joint arm with a parallel gripper, the Panda's shape) with ``step(None)``
 through a RemoteRobot and a RobotNode:
 
@@ -252,7 +253,8 @@ def _attack(endpoint: str) -> None:
         print(json.dumps({"sent": sent}), flush=True)
 
 
-def measure_hostile(steps: int = 300, rx_max: int | None = None) -> dict[str, object]:
+def measure_hostile(steps: int = 300, rx_max: int | None = None,
+                    sim: bool = False) -> dict[str, object]:
     """Hostile requests against a robot node, three processes over tcp/127.0.0.1.
 
     The node (a MockRobot) and the attacker each run in a child process; this
@@ -263,16 +265,20 @@ def measure_hostile(steps: int = 300, rx_max: int | None = None) -> dict[str, ob
     the attacker floods the node with all the kinds round robin, and whether
     its clock advanced one period per step; the node's resident memory idle,
     after the flood and at its peak (VmHWM, reset after warm-up where Linux
-    allows). ``rx_max`` (bytes) also sets zenoh's
+    allows). ``sim`` serves the simulated panda of ``forethought sim`` instead
+    of the MockRobot. ``rx_max`` (bytes) also sets zenoh's
     ``transport/link/rx/max_message_size`` in the node, to show what that
     transport-level cap (not set by ``make_config``) adds.
     """
     serve = [sys.executable, "-m", "forethought.architecture.bench_bus", "--serve"]
     if rx_max is not None:
         serve += ["--rx-max", str(rx_max)]
+    if sim:
+        serve += ["--sim"]
     node = subprocess.Popen(serve, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     attacker: subprocess.Popen[str] | None = None
-    results: dict[str, object] = {"legit_bytes": _legit_sizes(), "rx_max": rx_max}
+    results: dict[str, object] = {"legit_bytes": _legit_sizes(), "rx_max": rx_max,
+                                  "robot": "simulated panda" if sim else "MockRobot"}
     try:
         assert node.stdout is not None
         (endpoint,) = json.loads(node.stdout.readline())
@@ -313,7 +319,8 @@ def measure_hostile(steps: int = 300, rx_max: int | None = None) -> dict[str, ob
 
 
 def _print_hostile(results: dict[str, Any]) -> None:
-    print(f"legitimate requests (bytes): {results['legit_bytes']}; "
+    print(f"node serving the {results['robot']}; "
+          f"legitimate requests (bytes): {results['legit_bytes']}; "
           f"cap {codec.MAX_REQUEST_BYTES} bytes; zenoh rx max_message_size "
           f"{results['rx_max'] or 'zenoh default (1 GiB)'}")
     for label, r in results["rejections"].items():
@@ -333,7 +340,16 @@ def _print_hostile(results: dict[str, Any]) -> None:
           f"peak {peak}")
 
 
-def _serve(rx_max: int | None = None) -> None:
+def _simulated_panda() -> Any:
+    """The reality ``forethought sim --task pick_and_place --embodiment panda`` serves."""
+    from forethought.architecture.runner import load_all, reality_rng
+    from forethought.simulator.reality import build_reality
+
+    loaded = load_all("pick_and_place", "panda", "nominal")
+    return build_reality(loaded.embodiment, loaded.task.scene, loaded.scenario, reality_rng(0))
+
+
+def _serve(rx_max: int | None = None, sim: bool = False) -> None:
     if rx_max is not None:  # measure zenoh's transport cap too (make_config does not set it)
         from forethought.architecture.bus import session
 
@@ -351,20 +367,21 @@ def _serve(rx_max: int | None = None) -> None:
         services.extend(node._services)  # kept to read their counters after the node stops
         print(json.dumps(node.bus.locators()), flush=True)
 
-    serve_robot(_mock(), listen=["tcp/127.0.0.1:0"], name="bench", on_ready=ready)
+    robot = _simulated_panda() if sim else _mock()
+    serve_robot(robot, listen=["tcp/127.0.0.1:0"], name="bench", on_ready=ready)
     stats = {s.key.rsplit("/", 1)[-1]: {**s.refused, "refusal_max_ms": 1e3 * s.refusal_max_s}
              for s in services}
     print(json.dumps(stats), flush=True)
 
 
 if __name__ == "__main__":
+    rx = int(sys.argv[sys.argv.index("--rx-max") + 1]) if "--rx-max" in sys.argv else None
     if sys.argv[1:2] == ["--serve"]:
-        _serve(int(sys.argv[3]) if sys.argv[2:3] == ["--rx-max"] else None)
+        _serve(rx, sim="--sim" in sys.argv)
     elif sys.argv[1:2] == ["--attack"]:
         _attack(sys.argv[2])
     elif sys.argv[1:2] == ["--hostile"]:
-        rx = int(sys.argv[sys.argv.index("--rx-max") + 1]) if "--rx-max" in sys.argv else None
         steps = [a for a in sys.argv[2:] if a.isdigit() and a != str(rx)]
-        measure_hostile(int(steps[0]) if steps else 300, rx)
+        measure_hostile(int(steps[0]) if steps else 300, rx, sim="--sim" in sys.argv)
     else:
         measure_roundtrip(int(sys.argv[1]) if len(sys.argv) > 1 else 500)
