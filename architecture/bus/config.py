@@ -1,4 +1,4 @@
-"""The zenoh configuration every Forethought session uses.
+"""The zenoh configuration every Forethought session uses, and what a user may add to it.
 
 Nothing leaves the machine by default: :func:`make_config` gives a *peer*
 that neither scouts (multicast scouting off) nor listens (no listen
@@ -13,18 +13,33 @@ Timing is shortened so that a lost peer is noticed in about a second
 are :data:`HANDSHAKE_TIMEOUT`, which also bounds ``Session.close`` when the
 peer on the other end is frozen rather than dead (measured: 10 s with zenoh's
 defaults, 1 s with these).
+
+Access control is zenoh's own (docs/bus-access.md): a :class:`BusConfig`,
+read from a JSON5 file by
+:func:`~architecture.bus.configfile.load_bus_config` (``--bus-config FILE``), adds
+user/password authentication, TLS/mTLS and access-control rules. The file is
+merged *over* these safe defaults, so what it does not mention stays as above
+(a file copied from zenoh's examples cannot turn multicast scouting back on
+unless it says so), and :func:`check_listen` refuses to listen beyond loopback
+unless something authenticates who connects, or the user waives it
+(``insecure_listen``, ``--insecure-listen``).
 """
 
 from __future__ import annotations
 
 import ipaddress
 import json
+import logging
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
 
 import zenoh
 
 from forethought.architecture.interfaces.errors import InputError
+
+log = logging.getLogger("forethought.bus")
 
 LEASE = 1.0  # s, transport lease: a silent peer is dropped after this long
 HANDSHAKE_TIMEOUT = 1.0  # s, open/accept of one transport (also bounds close)
@@ -76,11 +91,33 @@ def check_endpoint(endpoint: str, option: str = "endpoint") -> str:
     return endpoint
 
 
+def safe_defaults(listen: list[str], connect: list[str], lease: float) -> dict[str, Any]:
+    """Forethought's settings, nested as in a zenoh config file (see :func:`make_config`)."""
+    return {
+        "mode": "peer",
+        "scouting": {"multicast": {"enabled": False},
+                     "gossip": {"enabled": bool(listen or connect)}},
+        "listen": {"endpoints": listen},
+        "connect": {"endpoints": connect, "retry": {
+            "period_init_ms": int(CONNECT_RETRY[0] * 1000),
+            "period_max_ms": int(CONNECT_RETRY[1] * 1000),
+            "period_increase_factor": 2,
+        }},
+        "transport": {
+            "link": {"tx": {"lease": max(1, round(lease * 1000))}},
+            "unicast": {"open_timeout": int(HANDSHAKE_TIMEOUT * 1000),
+                        "accept_timeout": int(HANDSHAKE_TIMEOUT * 1000)},
+        },
+        "adminspace": {"enabled": True, "permissions": {"read": True, "write": False}},
+    }
+
+
 def make_config(
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
     *,
     lease: float = LEASE,
+    extra: BusConfig | None = None,
 ) -> zenoh.Config:
     """Build the zenoh config of one Forethought session.
 
@@ -95,6 +132,9 @@ def make_config(
         0.2 s growing to 1 s) until the peer is up.
     lease : float
         Seconds of silence after which a peer counts as gone (> 0).
+    extra : BusConfig, optional
+        The user's settings (authentication, TLS, access control...), merged
+        over ours; what they do not mention stays ours.
 
     Returns
     -------
@@ -104,42 +144,161 @@ def make_config(
         lets peers of a common peer, e.g. a watcher and the executor both
         connected to the robot node, find each other's listen endpoints),
         the admin space readable (so that a session can read back its own
-        locators), lease and handshake timeouts shortened.
+        locators), lease and handshake timeouts shortened; then ``extra``.
 
     Raises
     ------
     InputError
         An endpoint is malformed (the message names ``listen``/``connect``
-        and the value) or ``lease`` is not positive.
+        and the value), ``lease`` is not positive, or an endpoint listens
+        beyond loopback with nothing authenticating peers (:func:`check_listen`).
     """
     listen = [check_endpoint(e, "listen") for e in _as_list(listen, "listen")]
     connect = [check_endpoint(e, "connect") for e in _as_list(connect, "connect")]
     if not lease > 0:
         raise InputError(f"lease: expected a positive number of seconds, got {lease!r}")
-    config = zenoh.Config()
-    entries: dict[str, object] = {
-        "mode": "peer",
-        "scouting/multicast/enabled": False,
-        "scouting/gossip/enabled": bool(listen or connect),
-        "listen/endpoints": listen,
-        "connect/endpoints": connect,
-        "connect/retry": {
-            "period_init_ms": int(CONNECT_RETRY[0] * 1000),
-            "period_max_ms": int(CONNECT_RETRY[1] * 1000),
-            "period_increase_factor": 2,
-        },
-        "transport/link/tx/lease": max(1, round(lease * 1000)),
-        "transport/unicast/open_timeout": int(HANDSHAKE_TIMEOUT * 1000),
-        "transport/unicast/accept_timeout": int(HANDSHAKE_TIMEOUT * 1000),
-        "adminspace/enabled": True,
-        "adminspace/permissions": {"read": True, "write": False},
-    }
-    for key, value in entries.items():
-        try:
-            config.insert_json5(key, json.dumps(value))
-        except zenoh.ZError as exc:  # zenoh checks endpoint syntax too
-            raise InputError(f"{key}: zenoh rejected {value!r}: {exc}") from None
-    return config
+    extra = extra if extra is not None else BusConfig()
+    check_listen(listen, extra)
+    merged = merge_settings(safe_defaults(listen, connect, lease), extra.settings)
+    if get_setting(merged, ("scouting", "multicast", "enabled")) is not False:
+        log.warning("%s: multicast scouting is on: this session announces itself to, and "
+                    "is found by, every zenoh peer on the local network", extra.source)
+    try:
+        return zenoh.Config.from_json5(json.dumps(merged))
+    except zenoh.ZError as exc:  # zenoh checks endpoint syntax too
+        raise InputError(f"zenoh rejected the configuration: {zenoh_message(exc)}"
+                         f"{f' (with {extra.source})' if extra.source else ''}") from None
+
+
+# --------------------------------------------------------------------------- the user's part
+
+
+USRPWD_DICTIONARY = ("transport", "auth", "usrpwd", "dictionary_file")
+TLS_MTLS = ("transport", "link", "tls", "enable_mtls")
+TLS_ROOT_CA = ("transport", "link", "tls", "root_ca_certificate")
+#: Link protocols that carry TLS, whose peers mutual TLS can authenticate.
+TLS_PROTOCOLS = ("tls", "quic")
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """The user's additions to a session's zenoh config.
+
+    Attributes
+    ----------
+    settings : mapping
+        Nested zenoh settings as in a zenoh config file (paths of files made
+        absolute), merged over :func:`make_config`'s; ``{}`` adds nothing.
+    source : str
+        Where they come from (the file path), for messages; ``""`` if nowhere.
+    insecure_listen : bool
+        Allow listening beyond loopback without authentication
+        (``--insecure-listen``); see :func:`check_listen`.
+    """
+
+    settings: Mapping[str, Any] = field(default_factory=dict)
+    source: str = ""
+    insecure_listen: bool = False
+
+    @property
+    def authenticates(self) -> tuple[str, ...]:
+        """Link protocols whose peers these settings authenticate (``"*"``: all)."""
+        if get_setting(self.settings, USRPWD_DICTIONARY):
+            return ("*",)
+        if get_setting(self.settings, TLS_MTLS) is True and get_setting(self.settings, TLS_ROOT_CA):
+            return TLS_PROTOCOLS
+        return ()
+
+
+def check_listen(listen: Sequence[str], config: BusConfig | None = None) -> None:
+    """Refuse listen endpoints beyond loopback that nothing authenticates.
+
+    Anyone who can reach such a port could watch the robot and, where the
+    robot node is served, command it. An endpoint is fine if it is a loopback
+    address (``127.0.0.0/8``, ``[::1]``, ``localhost``) or a Unix socket, if
+    ``config`` authenticates peers (a user/password dictionary for every
+    protocol; mutual TLS with a root CA for ``tls``/``quic``), or if
+    ``config.insecure_listen`` waives the check (then it logs a warning).
+
+    Raises
+    ------
+    InputError
+        Naming the endpoint, why it is refused and what to do.
+    """
+    config = config if config is not None else BusConfig()
+    for endpoint in _as_list(listen, "listen"):
+        if _is_local(check_endpoint(endpoint, "listen")):
+            continue
+        proto = endpoint.partition("/")[0]
+        if "*" in config.authenticates or proto in config.authenticates:
+            continue
+        if config.insecure_listen:
+            log.warning("listen %s: reachable beyond this machine without authentication "
+                        "(insecure listen allowed)", endpoint)
+            continue
+        raise InputError(
+            f"listen: refusing {endpoint!r}: it is reachable beyond this machine and nothing "
+            "authenticates who connects, so anyone who can reach the port could watch the "
+            "robot and, where the robot node is served (forethought sim), command it (step, "
+            "shutdown). Give a --bus-config file with user/password authentication "
+            "(transport.auth.usrpwd.dictionary_file) or mutual TLS (a tls/ endpoint with "
+            "transport.link.tls.enable_mtls and root_ca_certificate), see docs/bus-access.md; "
+            "or listen on a loopback address such as tcp/127.0.0.1:7447; or pass "
+            "--insecure-listen (BusConfig(insecure_listen=True)) to accept the risk")
+
+
+def _is_local(endpoint: str) -> bool:
+    """Whether an endpoint (already checked) can only be reached from this machine."""
+    proto, _, rest = endpoint.partition("/")
+    if proto == "unixsock-stream":
+        return True
+    host = re.split(r"[?#]", rest, maxsplit=1)[0].rpartition(":")[0]
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1].split("%")[0]
+    if host.lower() == "localhost":
+        return True
+    try:
+        ip = ipaddress.ip_address(host)
+    except ValueError:
+        return False  # a host name: it may resolve to any interface
+    if isinstance(ip, ipaddress.IPv6Address) and ip.ipv4_mapped is not None:
+        ip = ip.ipv4_mapped
+    return ip.is_loopback
+
+
+def zenoh_message(exc: Exception) -> str:
+    """zenoh's error text without its Rust source locations and debug wrapping."""
+    text = str(exc)
+    inner = re.search(r'msg: "(.*?)", location', text)
+    if inner:
+        text = inner.group(1)
+    text = re.sub(r'^Str\("(.*)"\)', r"\1", text)
+    text = re.sub(r" at \S+\.rs:\d+\.?", "", text)
+    return text.strip().rstrip(".") or type(exc).__name__
+
+
+# --------------------------------------------------------------------------- nested dicts
+
+
+def get_setting(tree: Mapping[str, Any], path: tuple[str, ...], default: Any = None) -> Any:
+    """The value at ``path`` in nested settings, or ``default`` if a key is missing."""
+    node: Any = tree
+    for key in path:
+        if not isinstance(node, Mapping) or key not in node:
+            return default
+        node = node[key]
+    return node
+
+
+def merge_settings(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` deep-merged on top (objects merge, anything else replaces)."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_settings(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def _as_list(endpoints: Sequence[str], option: str) -> list[str]:

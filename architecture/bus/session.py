@@ -26,6 +26,7 @@ import atexit
 import contextlib
 import json
 import logging
+import os
 import queue
 import threading
 import time
@@ -36,8 +37,9 @@ from typing import Any, Literal, TypeVar
 import zenoh
 
 from forethought.architecture.bus import codec
-from forethought.architecture.bus.config import LEASE, make_config
-from forethought.architecture.interfaces.errors import BusError
+from forethought.architecture.bus.config import LEASE, BusConfig, make_config
+from forethought.architecture.bus.configfile import load_bus_config
+from forethought.architecture.interfaces.errors import BusError, InputError
 
 log = logging.getLogger("forethought.bus")
 
@@ -235,21 +237,29 @@ class Bus:
         s, how long a silent peer lives on.
     close_timeout : float
         s, the most :meth:`close` waits for zenoh.
+    config : BusConfig or path, optional
+        The user's zenoh settings (authentication, TLS, access control;
+        docs/bus-access.md), merged over ours, or the path of a JSON5 file of
+        them (:func:`~architecture.bus.configfile.load_bus_config`). Without one,
+        listening beyond loopback is refused (:func:`~architecture.bus.config.check_listen`).
 
     Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(self, listen: Sequence[str] = (), connect: Sequence[str] = (), *,
-                 lease: float = LEASE, close_timeout: float = 2.0) -> None:
-        config = make_config(listen, connect, lease=lease)
+                 lease: float = LEASE, close_timeout: float = 2.0,
+                 config: BusConfig | str | os.PathLike[str] | None = None) -> None:
+        self.config = _bus_config(config)
+        zconfig = make_config(listen, connect, lease=lease, extra=self.config)
         self.listen = tuple(listen)
         self.connect = tuple(connect)
         self.close_timeout = close_timeout
         try:
-            self._session = zenoh.open(config)
+            self._session = zenoh.open(zconfig)
         except zenoh.ZError as exc:
+            with_config = f", bus config {self.config.source}" if self.config.source else ""
             raise BusError(f"cannot open the zenoh session (listen={list(listen)}, "
-                           f"connect={list(connect)}): {exc}") from None
+                           f"connect={list(connect)}{with_config}): {exc}") from None
         self._lock = threading.Lock()
         self._owned: list[_Closable] = []
         self._closed = False
@@ -430,6 +440,18 @@ class Bus:
         except zenoh.ZError as exc:
             raise BusError(f"{key}: liveliness query failed: {exc}") from None
         return found
+
+
+def _bus_config(config: BusConfig | str | os.PathLike[str] | None) -> BusConfig:
+    """``Bus(config=...)``: a BusConfig as given, a path loaded, ``None`` the defaults."""
+    if config is None:
+        return BusConfig()
+    if isinstance(config, BusConfig):
+        return config
+    if isinstance(config, str | os.PathLike):
+        return load_bus_config(config)
+    raise InputError(f"config: expected a BusConfig or the path of a bus config file, got "
+                     f"{type(config).__name__} {config!r}")
 
 
 @atexit.register
