@@ -175,6 +175,7 @@ def _default_trace(task: str, embodiment: str, scenario: str, seed: int) -> Path
 def cmd_run(args: argparse.Namespace) -> int:
     from forethought.architecture.runner import load_all, local_robot, remote_robot, run_episode
 
+    bus_config = _bus_config(args)
     loaded = load_all(args.task, args.embodiment, args.scenario, args.role)
     trace = Path(args.trace) if args.trace else _default_trace(
         args.task, args.embodiment, args.scenario, args.seed)
@@ -184,9 +185,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"forethought: waiting up to {args.connect_timeout:g} s for the robot node at "
                   f"{', '.join(args.connect)}", flush=True)
         ctx = remote_robot(loaded, args.seed, args.connect, args.listen,
-                           wait=args.connect_timeout)
+                           wait=args.connect_timeout, bus_config=bus_config)
     else:
-        ctx = local_robot(loaded, args.seed, args.listen)
+        ctx = local_robot(loaded, args.seed, args.listen, bus_config=bus_config)
     _report_compiled(loaded.compiled)
     with ctx as parts:
         bus, robot = parts[0], parts[1]
@@ -252,6 +253,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if not args.listen and not args.connect:
         raise InputError("sim: give --listen ENDPOINT (e.g. tcp/127.0.0.1:7447) or --connect "
                          "ENDPOINT; without one, nobody can reach the robot node")
+    bus_config = _bus_config(args)
     loaded = load_all(args.task, args.embodiment, args.scenario, args.role)
     world = build_reality(loaded.embodiment, loaded.task.scene, loaded.scenario,
                           reality_rng(args.seed))
@@ -264,11 +266,43 @@ def cmd_sim(args: argparse.Namespace) -> int:
     try:
         reason = serve_robot(world, listen=args.listen, connect=args.connect or [],
                              name=ROBOT_NAME, info=robot_info(loaded, args.seed),
-                             on_ready=ready)
+                             on_ready=ready, bus_config=bus_config)
     finally:
         world.close()
     print(f"forethought sim: stopped ({reason})", flush=True)
     return EXIT_OK
+
+
+def _bus_config(args: argparse.Namespace) -> Any:
+    """The BusConfig of ``--bus-config`` and ``--insecure-listen``; ``--listen`` checked with it.
+
+    Checked before anything is built, so that a bad file or a refused endpoint
+    is an input error (exit 2) in a moment rather than after the world is loaded.
+    """
+    from forethought.architecture.bus.config import BusConfig, check_listen
+    from forethought.architecture.bus.configfile import load_bus_config
+
+    if args.bus_config:
+        config = load_bus_config(args.bus_config, insecure_listen=args.insecure_listen)
+    else:
+        config = BusConfig(insecure_listen=args.insecure_listen)
+    check_listen(args.listen, config, option="--listen")
+    return config
+
+
+def bus_args(q: argparse.ArgumentParser) -> None:
+    """The bus options of ``run`` and ``sim`` (docs/bus.md, docs/bus-access.md)."""
+    q.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                   help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable); "
+                        "beyond loopback only with authentication (--bus-config) or "
+                        "--insecure-listen")
+    q.add_argument("--bus-config", metavar="FILE",
+                   help="zenoh settings (JSON5) merged over Forethought's safe defaults: "
+                        "user/password authentication, TLS or mTLS, access-control rules "
+                        "(docs/bus-access.md)")
+    q.add_argument("--insecure-listen", action="store_true",
+                   help="allow --listen beyond loopback without authentication: anyone who "
+                        "can reach the port can watch the robot and, with sim, command it")
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -390,8 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--trace",
                    help="trace file (JSONL); default traces/TASK-EMB-SCENARIO-seedN.jsonl")
     r.add_argument("--no-predict", action="store_true", help="act without predicting first")
-    r.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                   help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    bus_args(r)
     r.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="drive a robot node started with 'forethought sim' at this endpoint")
     r.add_argument("--connect-timeout", type=_positive_float, default=5.0, metavar="S",
@@ -408,8 +441,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sim", help="serve the simulated robot over the bus (its own process)")
     s.add_argument("--task", required=True, help="the task whose scene to build")
     episode_args(s)
-    s.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
-    s.add_argument("--connect", action="append", default=[], metavar="ENDPOINT")
+    bus_args(s)
+    s.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="connect to a peer listening there (e.g. a zenoh router)")
     s.set_defaults(func=cmd_sim)
 
     b = sub.add_parser("bench", help="run episodes and print success rate and timing shares")

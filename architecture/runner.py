@@ -16,7 +16,7 @@ from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from forethought.architecture.taskformat import load_task
 from forethought.architecture.taskformat.model import FORMAT_VERSION, Task
 from forethought.architecture.trace import TraceWriter, to_json
 from forethought.statemachines import task_path
+
+if TYPE_CHECKING:
+    from forethought.architecture.bus.config import BusConfig
 
 ROBOT_NAME = "robot"
 #: How long an episode waits for the robot node's reply to one query (s; a step
@@ -196,7 +199,8 @@ def robot_info(loaded: Loaded, seed: int) -> dict[str, Any]:
 
 @contextmanager
 def local_robot(
-    loaded: Loaded, seed: int, listen: list[str] | None = None
+    loaded: Loaded, seed: int, listen: list[str] | None = None,
+    bus_config: BusConfig | None = None,
 ) -> Iterator[tuple[Any, RobotInterface, TimedRobot]]:
     """Start the simulated robot node in this process and yield (bus, remote robot, timer).
 
@@ -204,6 +208,7 @@ def local_robot(
     this process can reach the robot. With ``listen``, a second bus listening
     there is the watch feed: the yielded bus, for the episode's events, and the
     node's telemetry go out on it; the robot's keys are not served on it.
+    ``bus_config`` (authentication, TLS, access control) applies to that bus.
     """
     from forethought.architecture.bus import Bus, RemoteRobot
     from forethought.architecture.bus.server import RobotNode
@@ -218,7 +223,7 @@ def local_robot(
         stack.callback(bus.close)
         feed = bus
         if listen:
-            feed = Bus(listen=listen)
+            feed = Bus(listen=listen, config=bus_config)
             stack.callback(feed.close)
         node = RobotNode(bus, timed, name=ROBOT_NAME, info=robot_info(loaded, seed), feed=feed)
         node.start()
@@ -229,7 +234,7 @@ def local_robot(
 @contextmanager
 def remote_robot(
     loaded: Loaded, seed: int, connect: list[str], listen: list[str] | None = None,
-    wait: float = 5.0,
+    wait: float = 5.0, bus_config: BusConfig | None = None,
 ) -> Iterator[tuple[Any, Any]]:
     """Connect to a robot node in another process; yield (bus, remote robot).
 
@@ -239,7 +244,7 @@ def remote_robot(
     """
     from forethought.architecture.bus import Bus, RemoteRobot
 
-    with Bus(listen=listen or [], connect=connect) as bus:
+    with Bus(listen=listen or [], connect=connect, config=bus_config) as bus:
         robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT, wait=wait)
         expected = robot_info(loaded, seed)
         problems = [

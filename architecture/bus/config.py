@@ -176,6 +176,7 @@ def make_config(
 USRPWD_DICTIONARY = ("transport", "auth", "usrpwd", "dictionary_file")
 TLS_MTLS = ("transport", "link", "tls", "enable_mtls")
 TLS_ROOT_CA = ("transport", "link", "tls", "root_ca_certificate")
+TLS_LISTEN = ("transport", "link", "tls", "listen_certificate")
 #: Link protocols that carry TLS, whose peers mutual TLS can authenticate.
 TLS_PROTOCOLS = ("tls", "quic")
 
@@ -205,20 +206,24 @@ class BusConfig:
         """Link protocols whose peers these settings authenticate (``"*"``: all)."""
         if get_setting(self.settings, USRPWD_DICTIONARY):
             return ("*",)
-        if get_setting(self.settings, TLS_MTLS) is True and get_setting(self.settings, TLS_ROOT_CA):
+        tls = [get_setting(self.settings, key) for key in (TLS_MTLS, TLS_ROOT_CA, TLS_LISTEN)]
+        if tls[0] is True and all(tls[1:]):  # a TLS listener that requires client certificates
             return TLS_PROTOCOLS
         return ()
 
 
-def check_listen(listen: Sequence[str], config: BusConfig | None = None) -> None:
+def check_listen(listen: Sequence[str], config: BusConfig | None = None, *,
+                 option: str = "listen") -> None:
     """Refuse listen endpoints beyond loopback that nothing authenticates.
 
     Anyone who can reach such a port could watch the robot and, where the
     robot node is served, command it. An endpoint is fine if it is a loopback
     address (``127.0.0.0/8``, ``[::1]``, ``localhost``) or a Unix socket, if
     ``config`` authenticates peers (a user/password dictionary for every
-    protocol; mutual TLS with a root CA for ``tls``/``quic``), or if
+    protocol; for ``tls``/``quic``, mutual TLS: ``enable_mtls`` with a root
+    CA and a listen certificate), or if
     ``config.insecure_listen`` waives the check (then it logs a warning).
+    ``option`` names the setting in messages (``"--listen"`` for the CLI).
 
     Raises
     ------
@@ -226,18 +231,18 @@ def check_listen(listen: Sequence[str], config: BusConfig | None = None) -> None
         Naming the endpoint, why it is refused and what to do.
     """
     config = config if config is not None else BusConfig()
-    for endpoint in _as_list(listen, "listen"):
-        if _is_local(check_endpoint(endpoint, "listen")):
+    for endpoint in _as_list(listen, option):
+        if _is_local(check_endpoint(endpoint, option)):
             continue
         proto = endpoint.partition("/")[0]
         if "*" in config.authenticates or proto in config.authenticates:
             continue
         if config.insecure_listen:
-            log.warning("listen %s: reachable beyond this machine without authentication "
-                        "(insecure listen allowed)", endpoint)
+            log.warning("%s %s: reachable beyond this machine without authentication "
+                        "(insecure listen allowed)", option, endpoint)
             continue
         raise InputError(
-            f"listen: refusing {endpoint!r}: it is reachable beyond this machine and nothing "
+            f"{option}: refusing {endpoint!r}: it is reachable beyond this machine and nothing "
             "authenticates who connects, so anyone who can reach the port could watch the "
             "robot and, where the robot node is served (forethought sim), command it (step, "
             "shutdown). Give a --bus-config file with user/password authentication "

@@ -32,7 +32,7 @@ from types import FrameType
 from typing import Any
 
 from forethought.architecture.bus import codec
-from forethought.architecture.bus.config import LEASE
+from forethought.architecture.bus.config import LEASE, BusConfig
 from forethought.architecture.bus.keys import robot_keys
 from forethought.architecture.bus.session import Bus, Publisher, Service, Token
 from forethought.architecture.interfaces import RobotInterface
@@ -234,6 +234,7 @@ def serve_robot(
     stop_event: threading.Event | None = None,
     on_ready: Callable[[RobotNode], None] | None = None,
     lease: float = LEASE,
+    bus_config: BusConfig | None = None,
 ) -> str:
     """Open a bus, serve ``robot`` on it until shutdown/SIGINT/SIGTERM, close cleanly.
 
@@ -241,9 +242,10 @@ def serve_robot(
     gives the endpoints it actually listens on (e.g. to print them). Returns
     why it stopped (see :meth:`RobotNode.run_forever`). Raises InputError for
     bad endpoints or names and BusError if the session cannot be opened (for
-    example the listen port is taken).
+    example the listen port is taken). ``bus_config``: the user's zenoh settings
+    (authentication, TLS, access control; docs/bus-access.md).
     """
-    with Bus(listen, connect, lease=lease) as bus:
+    with Bus(listen, connect, lease=lease, config=bus_config) as bus:
         node = RobotNode(bus, robot, name=name, info=info)
         node.start()
         try:
