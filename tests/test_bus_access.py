@@ -10,6 +10,7 @@ whether a refused command moved it. TLS certificates are made with the
 from __future__ import annotations
 
 import logging
+import re
 import shutil
 import subprocess
 import time
@@ -18,7 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from bus_support import make_mock, run_bounded
+from bus_support import make_mock, run_bounded, start_call
 
 from forethought.architecture.bus import Bus, RemoteRobot, RobotNode
 from forethought.architecture.bus.config import BusConfig, check_listen, make_config
@@ -177,6 +178,44 @@ def test_mutual_tls_example_identifies_peers_by_certificate(
 # ------------------------------------------------------------------- the examples themselves
 
 
+DOC = EXAMPLES.parents[1] / "bus-access.md"
+
+
+def test_doc_links_every_example_file_and_only_existing_ones() -> None:
+    linked = set(re.findall(r"\(examples/bus/([^)]+)\)", DOC.read_text()))
+    shipped = {p.name for p in EXAMPLES.iterdir()}
+    assert linked == shipped
+
+
+def test_watcher_script_of_the_doc_reads_telemetry(examples: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
+    assert len(blocks) == 1, "docs/bus-access.md should have one python block (the watcher)"
+    robot = make_mock()
+    node_bus = Bus(listen=["tcp/127.0.0.1:0"], config=examples / "robot.json5")
+    try:
+        with RobotNode(node_bus, robot, name="robot"):
+            (endpoint,) = node_bus.locators()
+            script = blocks[0]
+            for name, value in (("ENDPOINT", endpoint), ("CONFIG", str(examples / "watcher.json5")),
+                                ("SAMPLES", 3)):
+                script, n = re.subn(rf"^{name} = .*$", f"{name} = {value!r}", script, flags=re.M)
+                assert n == 1, name
+            with peers(endpoint, examples / "driver.json5") as (driver,):
+                driving = RemoteRobot(driver, "robot", wait=2.0)
+                watcher, out = start_call(lambda: exec(script, {"__name__": "doc"}))
+                while watcher.is_alive() and robot.read_state().time < 10.0:
+                    driving.step(None, n=10)
+                    time.sleep(0.05)
+                watcher.join(CLOSE_BOUND)
+            assert not watcher.is_alive() and "error" not in out, out
+    finally:
+        _close(node_bus)
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("watching ")
+    assert len([line for line in printed if line.startswith("t=")]) == 3, printed
+
+
 @pytest.mark.parametrize("name", ["robot.json5", "driver.json5", "watcher.json5"])
 def test_examples_are_accepted_by_bus(examples: Path, name: str) -> None:
     config = load_bus_config(examples / name)
@@ -280,6 +319,16 @@ def test_bad_config_is_located(text: str, expected: str, tmp_path: Path) -> None
     with pytest.raises(InputError) as err:
         parse_bus_config(text, "F", base_dir=tmp_path)
     assert str(err.value).startswith(expected), str(err.value)
+
+
+def test_every_problem_is_listed_once_at_its_key(tmp_path: Path) -> None:
+    with pytest.raises(InputError) as err:
+        parse_bus_config("{transport: {link: {tls: {foo: 1, enable_mtls: 'x'}}, authx: 1}}", "F")
+    rows = [str(d) for d in err.value.diagnostics]
+    assert [r.split(": zenoh refused it: ")[0] for r in rows] == [
+        "F:1:27: transport.link.tls.foo", "F:1:35: transport.link.tls.enable_mtls",
+        "F:1:55: transport.authx"]
+    assert "zenoh refused it: unknown setting (did you mean 'auth'?); known: " in rows[2]
 
 
 def test_users_file_format_is_checked_before_any_session_listens(tmp_path: Path) -> None:

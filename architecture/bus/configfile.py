@@ -160,16 +160,15 @@ def _zenoh_problems(doc: json5.Document, settings: dict[str, Any]) -> list[Diagn
         message = refusal(_nest(path, value))
         if message is None:
             return []
-        if isinstance(value, dict):
+        unknown = re.search(r"unknown field `([^`]*)`, expected one of (.*)", message)
+        if unknown and unknown.group(1) == path[-1]:  # this very key is unknown
+            known = re.findall(r"`([^`]*)`", unknown.group(2))
+            message = (f"unknown setting{did_you_mean(path[-1], known)}; known: "
+                       f"{', '.join(known)}")
+        elif isinstance(value, dict):
             deeper = [d for k, v in value.items() for d in walk((*path, k), v)]
             if deeper:
                 return deeper
-        unknown = re.search(r"unknown field `([^`]*)`, expected one of (.*)", message)
-        if unknown and unknown.group(1) in path:  # point at the unknown key, not below it
-            name = unknown.group(1)
-            path = path[:path.index(name) + 1]
-            known = re.findall(r"`([^`]*)`", unknown.group(2))
-            message = f"unknown setting{did_you_mean(name, known)}; known: {', '.join(known)}"
         return [doc.locate(path, f"{_dotted(path)}: zenoh refused it: {message}")]
 
     problems = [d for key, value in settings.items() for d in walk((key,), value)]
