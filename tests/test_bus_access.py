@@ -399,3 +399,69 @@ def test_cli_bad_bus_config_is_a_located_exit_2(command: list[str], tmp_path: Pa
     assert main([*command, "--bus-config", str(bad)]) == 2
     err = capsys.readouterr().err
     assert f"{bad}:3:36: expected ',' or '}}' after the value of 'user'" in err
+
+
+# ------------------------------------------------------------------- one episode, end to end
+
+
+@pytest.mark.slow
+def test_episode_through_the_acl_equals_the_golden_one(examples: Path, tmp_path: Path) -> None:
+    """``sim --bus-config robot.json5`` driven by ``run --bus-config driver.json5`` (about 15 s).
+
+    While the episode runs, a peer without credentials reaches nothing and the
+    watcher receives telemetry but its steps and shutdowns get no reply; the
+    episode succeeds with the very trace of the golden in-process run.
+    """
+    import json
+    import os
+    import sys
+
+    from test_golden_traces import GOLDEN, _comparable
+
+    from forethought.architecture.trace import read_trace
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "forethought", "sim", "--task", "pick_and_place",
+         "--embodiment", "panda", "--listen", "tcp/127.0.0.1:0",
+         "--bus-config", str(examples / "robot.json5")],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    assert proc.stdout is not None
+    try:
+        endpoint = None
+        for line in proc.stdout:
+            found = re.search(r"listening on (tcp/127\.0\.0\.1:\d+)", line)
+            if found:
+                endpoint = found.group(1)
+                break
+        assert endpoint is not None, "the sim process did not report its endpoint"
+        trace = tmp_path / "t.jsonl"
+        with peers(endpoint, None, examples / "watcher.json5") as (stranger, watcher):
+            telemetry = watcher.subscribe("forethought/robot/robot/telemetry")
+            time.sleep(0.2)  # the subscription reaches the node before the episode starts
+            run, out = start_call(lambda: main([
+                "run", "pick_and_place", "--embodiment", "panda", "--connect", endpoint,
+                "--bus-config", str(examples / "driver.json5"), "--trace", str(trace),
+                "--quiet"]))
+            first = telemetry.get(timeout=60.0)
+            assert first is not None, "no telemetry reached the watcher"
+            assert_cannot_reach(stranger)
+            for leaf, request in (("step", {"command": None, "n": 100}), ("shutdown", None)):
+                with pytest.raises(BusError, match="no reply"):
+                    watcher.query(f"forethought/robot/robot/{leaf}", request, timeout=0.5)
+            run.join(120.0)
+            assert not run.is_alive(), "the episode did not end"
+            samples = 1
+            while telemetry.get(timeout=0.2) is not None:
+                samples += 1
+        assert out.get("result") == 0, out
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait(timeout=10)
+        proc.stdout.close()
+    assert samples > 100
+    golden = GOLDEN / "pick_and_place-panda-nominal-seed0.jsonl"
+    want = [json.loads(line) for line in golden.read_text().splitlines()]
+    got = [json.loads(json.dumps(e)) for e in _comparable(read_trace(trace).events)]
+    assert got == want

@@ -2,9 +2,11 @@
 
 Public API::
 
-    make_config(listen=(), connect=(), *, lease=1.0) -> zenoh.Config
+    make_config(listen=(), connect=(), *, lease=1.0, extra=None) -> zenoh.Config
     check_endpoint(endpoint, option="endpoint") -> str
-    Bus(listen=(), connect=(), *, lease=1.0, close_timeout=2.0)   # context manager
+    load_bus_config(path, *, insecure_listen=False) -> BusConfig  # docs/bus-access.md
+    check_listen(listen, config=None)   # no unauthenticated listening beyond loopback
+    Bus(listen=(), connect=(), *, lease=1.0, close_timeout=2.0, config=None)  # context manager
         .publish(key, obj, *, priority="data")    .publisher(key, *, priority) -> Publisher
         .subscribe(key, *, capacity=1024) -> Subscription   (.get(timeout) -> (key, obj) | None)
         .serve(key, handler, *, echo=None, capacity=64) -> Service
@@ -25,7 +27,14 @@ lists every key expression and payload. The bus knows robots only through
 """
 
 from forethought.architecture.bus import codec
-from forethought.architecture.bus.config import LEASE, check_endpoint, make_config
+from forethought.architecture.bus.config import (
+    LEASE,
+    BusConfig,
+    check_endpoint,
+    check_listen,
+    make_config,
+)
+from forethought.architecture.bus.configfile import load_bus_config
 from forethought.architecture.bus.keys import (
     ALL_EPISODE_EVENTS,
     ALL_ROBOTS_ALIVE,
@@ -54,6 +63,7 @@ __all__ = [
     "LEASE",
     "PREFIX",
     "Bus",
+    "BusConfig",
     "LivelinessWatch",
     "Publisher",
     "RemoteRobot",
@@ -63,9 +73,11 @@ __all__ = [
     "Subscription",
     "Token",
     "check_endpoint",
+    "check_listen",
     "check_name",
     "codec",
     "episode_events",
+    "load_bus_config",
     "make_config",
     "robot_keys",
     "serve_robot",
