@@ -259,6 +259,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
                           reality_rng(args.seed))
     def ready(node: Any) -> None:
         where = ", ".join(node.bus.locators()) or "nothing (connect-only)"
+        if bus_config.summary:
+            where += f" ({bus_config.summary})"
         print(f"forethought sim: robot '{ROBOT_NAME}' ({loaded.embodiment.name}) serving the "
               f"scene of '{loaded.task.name}', scenario '{loaded.scenario.name}', seed "
               f"{args.seed}; listening on {where}; Ctrl-C stops", flush=True)

@@ -220,6 +220,9 @@ def test_watcher_script_of_the_doc_reads_telemetry(examples: Path,
 def test_examples_are_accepted_by_bus(examples: Path, name: str) -> None:
     config = load_bus_config(examples / name)
     assert config.source.endswith(name)
+    assert config.summary == {
+        "robot.json5": "user/password authentication of peers, access control",
+        "driver.json5": "as user 'driver'", "watcher.json5": "as user 'watcher'"}[name]
     listen = ["tcp/127.0.0.1:0"] if name == "robot.json5" else []
     bus = Bus(listen=listen, config=config)
     try:
@@ -240,6 +243,7 @@ def test_robot_example_authenticates_so_it_may_listen_on_the_lan(examples: Path)
 def test_tls_examples_are_accepted_with_certificates(tls_examples: Path) -> None:
     robot = load_bus_config(tls_examples / "robot-tls.json5")
     assert robot.authenticates == ("tls", "quic")
+    assert robot.summary == "mutual TLS, access control"
     check_listen(["tls/0.0.0.0:7447"], robot)
     with pytest.raises(InputError, match=r"refusing 'tcp/0\.0\.0\.0:7447'"):
         check_listen(["tcp/0.0.0.0:7447"], robot)  # mTLS authenticates TLS links only

@@ -202,6 +202,25 @@ class BusConfig:
     insecure_listen: bool = False
 
     @property
+    def summary(self) -> str:
+        """What these settings add, in a few words (for a start-up line); ``""`` if nothing."""
+        parts = []
+        user = get_setting(self.settings, ("transport", "auth", "usrpwd", "user"))
+        if get_setting(self.settings, USRPWD_DICTIONARY):
+            parts.append("user/password authentication of peers")
+        elif user:
+            parts.append(f"as user {user!r}")
+        if get_setting(self.settings, TLS_MTLS) is True:
+            parts.append("mutual TLS")
+        elif get_setting(self.settings, ("transport", "link", "tls")):
+            parts.append("TLS")
+        if get_setting(self.settings, ("access_control", "enabled")) is True:
+            parts.append("access control")
+        if self.insecure_listen:
+            parts.append("insecure listen allowed")
+        return ", ".join(parts)
+
+    @property
     def authenticates(self) -> tuple[str, ...]:
         """Link protocols whose peers these settings authenticate (``"*"``: all)."""
         if get_setting(self.settings, USRPWD_DICTIONARY):
