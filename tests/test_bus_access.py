@@ -130,6 +130,29 @@ def test_users_and_acl_of_the_example_keep_strangers_out_and_watchers_read_only(
         assert driver.query(_key("shutdown"), timeout=1.0) == {"ok": True}
 
 
+@pytest.mark.slow
+def test_run_listen_feed_applies_the_bus_config(examples: Path) -> None:
+    """``run --listen EP --bus-config robot.json5``: the watch feed authenticates too.
+
+    Slow (about 6 s) only for loading the task and building its PyBullet world.
+    """
+    from forethought.architecture.runner import load_all, local_robot
+
+    loaded = load_all("pick_and_place", "panda")
+    config = load_bus_config(examples / "robot.json5")
+    with local_robot(loaded, 0, ["tcp/127.0.0.1:0"], bus_config=config) as (feed, robot, _):
+        assert feed.config is config
+        (endpoint,) = feed.locators()
+        with peers(endpoint, None, examples / "watcher.json5") as (stranger, watcher):
+            assert stranger.peers() == []
+            assert watcher.peers() != []
+            telemetry = watcher.subscribe("forethought/robot/*/telemetry")
+            time.sleep(0.2)
+            robot.step(None, n=1)
+            got = telemetry.get(timeout=2.0)
+            assert got is not None and got[0] == "forethought/robot/robot/telemetry"
+
+
 # --------------------------------------------------------------------------- mutual TLS + ACL
 
 
