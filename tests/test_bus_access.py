@@ -285,6 +285,53 @@ def test_tls_example_without_its_certificates_names_each_missing_file(examples: 
         assert f"transport.link.tls.{key}: no such file" in row
 
 
+# --------------------------------------------------------------------------- the JSON5 reader
+
+
+def test_json5_reader_reads_what_zenoh_config_files_use() -> None:
+    import math
+
+    from forethought.architecture.bus import json5
+
+    doc = json5.loads("""// a comment
+{
+  mode: 'peer', /* a block
+  comment */ "quoted": "a\\"b\\u0041\\x42\\
+c",
+  $odd_name1: [1, -2, +3, .5, 5., 1e3, 0x1F, -Infinity, NaN, true, false, null,],
+  nested: {list: [{}, []],},
+}""", "F")
+    value = doc.value
+    assert value["mode"] == "peer"
+    assert value["quoted"] == 'a"bABc'
+    numbers = value["$odd_name1"]
+    assert numbers[:7] == [1, -2, 3, 0.5, 5.0, 1000.0, 31]
+    assert numbers[7] == -math.inf and math.isnan(numbers[8])
+    assert numbers[9:] == [True, False, None]
+    assert value["nested"] == {"list": [{}, []]}
+    assert doc.where[("mode",)] == (3, 3)
+    assert doc.where[("nested", "list")] == (7, 12)
+    assert doc.where[("$odd_name1", 6)] == (6, 40)
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    ("{a: 01}", "F:1:5: '01' is not a number"),
+    ("{a: [1 2]}", "F:1:8: expected ',' or ']' after an array item, found '2'"),
+    ("{a: 'open}", "F:1:5: string is never closed"),
+    ("{a: 1} {}", "F:1:8: expected the end of the document"),
+    ("/* never closed", "F:1:1: comment '/*' is never closed"),
+    ("{a: '\\1'}", "F:1:6: '\\1' is not a valid escape"),
+    ("{a: " + "9" * 70 + "}", "F:1:5: number literal longer than 64 characters"),
+    ("[" * 80, "F:1:66: nested deeper than 64 levels"),
+])
+def test_json5_syntax_errors_are_located(text: str, expected: str) -> None:
+    from forethought.architecture.bus import json5
+
+    with pytest.raises(InputError) as err:
+        json5.loads(text, "F")
+    assert str(err.value).startswith(expected), str(err.value)
+
+
 # --------------------------------------------------------------------------- merging and checks
 
 
