@@ -406,12 +406,21 @@ def test_every_problem_is_listed_once_at_its_key(tmp_path: Path) -> None:
 
 
 def test_users_file_format_is_checked_before_any_session_listens(tmp_path: Path) -> None:
-    (tmp_path / "users.txt").write_text("driver-without-password\n")
+    (tmp_path / "users.txt").write_text("driver:secret\nwatcher-without-password\n")
     (tmp_path / "c.json5").write_text("{transport: {auth: {usrpwd: {dictionary_file: "
                                       "'users.txt'}}}}")
     with pytest.raises(InputError, match=r"c\.json5:1:21: transport\.auth\.usrpwd: zenoh "
                                          r"refused it: .*invalid format"):
         load_bus_config(tmp_path / "c.json5")
+
+
+def test_an_empty_users_file_is_refused(tmp_path: Path) -> None:
+    # zenoh reads an empty users file as "no authentication": every peer would get in.
+    (tmp_path / "users.txt").write_text("\n   \n")
+    with pytest.raises(InputError, match=r"F:1:30: transport\.auth\.usrpwd\.dictionary_file: "
+                                         r".*users\.txt' has no 'user:password' line"):
+        parse_bus_config("{transport: {auth: {usrpwd: {dictionary_file: 'users.txt'}}}}", "F",
+                         base_dir=tmp_path)
 
 
 def test_unreadable_and_oversized_files_are_input_errors(tmp_path: Path) -> None:

@@ -25,6 +25,7 @@ import zenoh
 from forethought.architecture.bus import json5
 from forethought.architecture.bus.config import (
     LEASE,
+    USRPWD_DICTIONARY,
     BusConfig,
     get_setting,
     merge_settings,
@@ -133,6 +134,10 @@ def parse_bus_config(
                                             "file's folder)"))
             continue
         _set(settings, key, str(file.resolve()))
+        if key == USRPWD_DICTIONARY and not _has_users(file):
+            problems.append(doc.locate(key, f"{_dotted(key)}: {str(file)!r} has no "
+                                            "'user:password' line: zenoh would then "
+                                            "authenticate nobody and let every peer in"))
     if problems:
         raise InputError("", sorted(problems))
     problems = _zenoh_problems(doc, settings)
@@ -190,6 +195,20 @@ def _zenoh_problems(doc: json5.Document, settings: dict[str, Any]) -> list[Diagn
                                   f"{message}")]
     session.close()
     return []
+
+
+def _has_users(file: Path) -> bool:
+    """Whether a users file has an entry, read as zenoh reads it (``user:password`` lines)."""
+    try:
+        with open(file, encoding="utf-8", errors="replace") as f:
+            lines = f.read(MAX_CONFIG_BYTES).splitlines()
+    except OSError:
+        return False
+    for line in lines:
+        user, colon, password = line.strip().partition(":")
+        if colon and user.strip() and password.strip():
+            return True
+    return False
 
 
 #: Words of zenoh's session-open errors and the settings they are about.
