@@ -88,10 +88,14 @@ def assert_cannot_reach(bus: Bus) -> None:
         assert time.monotonic() - t0 < 0.6
 
 
-def assert_reads_but_cannot_command(watcher: Bus, driver: Bus, robot: object) -> None:
-    """The watcher reads info, state and the telemetry of the driver's steps, nothing more."""
-    remote = RemoteRobot(watcher, NAME, wait=2.0)  # its alive watch and info query are allowed
-    assert remote.info["control_dt"] > 0
+def assert_reads_but_cannot_command(watcher: Bus, driver: Bus, robot: object) -> RemoteRobot:
+    """The watcher reads info, state and the telemetry of the driver's steps, nothing more.
+
+    Returns the driver's RemoteRobot. The watcher uses plain queries, as any
+    zenoh client would (a RemoteRobot would also try to become the driver).
+    """
+    assert watcher.alive_tokens("forethought/robot/*/alive") == [_key("alive")]
+    assert watcher.query(_key("info"), timeout=1.0)["control_dt"] > 0
     telemetry = watcher.subscribe(_key("telemetry"))
     time.sleep(0.2)  # the subscription reaches the node
     clock = robot.read_state().time  # type: ignore[attr-defined]
@@ -101,13 +105,15 @@ def assert_reads_but_cannot_command(watcher: Bus, driver: Bus, robot: object) ->
         with pytest.raises(BusError, match="no reply"):  # nor through a wildcard
             watcher.query(f"forethought/robot/*/{leaf}", request, timeout=0.5)
     assert robot.read_state().time == clock, "a refused step moved the robot"  # type: ignore[attr-defined]
-    assert remote.read_state().time == clock
+    assert watcher.query(_key("state"), timeout=1.0)["time"] == clock
     # The driver still commands it, and the watcher sees that on telemetry.
-    stepped = RemoteRobot(driver, NAME, wait=2.0).step(None, n=3)
+    driving = RemoteRobot(driver, NAME, wait=2.0)
+    stepped = driving.step(None, n=3)
     assert stepped.time > clock
     got = telemetry.get(timeout=2.0)
     assert got is not None and got[1]["time"] == pytest.approx(stepped.time)
-    assert remote.read_state().time == pytest.approx(stepped.time)
+    assert watcher.query(_key("state"), timeout=1.0)["time"] == pytest.approx(stepped.time)
+    return driving
 
 
 # --------------------------------------------------------------------------- user/password + ACL
@@ -125,9 +131,10 @@ def test_users_and_acl_of_the_example_keep_strangers_out_and_watchers_read_only(
         *strangers, watcher, driver = buses
         for bus in strangers:  # no credentials, a wrong password, an unknown user
             assert_cannot_reach(bus)
-        assert_reads_but_cannot_command(watcher, driver, robot)
+        driving = assert_reads_but_cannot_command(watcher, driver, robot)
         # A shutdown from the driver is honoured: its rights include every key.
-        assert driver.query(_key("shutdown"), timeout=1.0) == {"ok": True}
+        driving.shutdown_node()
+        assert watcher.alive_tokens("forethought/robot/*/alive", timeout=1.0) == []
 
 
 @pytest.mark.slow
