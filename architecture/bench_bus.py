@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from forethought.architecture.bus import codec
+from forethought.architecture.bus.config import RX_MAX_MESSAGE
 from forethought.architecture.bus.keys import robot_keys
 from forethought.architecture.bus.remote import RemoteRobot
 from forethought.architecture.bus.server import RobotNode, serve_robot
@@ -322,7 +323,7 @@ def _print_hostile(results: dict[str, Any]) -> None:
     print(f"node serving the {results['robot']}; "
           f"legitimate requests (bytes): {results['legit_bytes']}; "
           f"cap {codec.MAX_REQUEST_BYTES} bytes; zenoh rx max_message_size "
-          f"{results['rx_max'] or 'zenoh default (1 GiB)'}")
+          f"{results['rx_max'] or f'forethought default ({RX_MAX_MESSAGE} bytes)'}")
     for label, r in results["rejections"].items():
         print(f"  rejected {label:22s} median {r['median_ms']:8.2f} ms   max {r['max_ms']:8.2f} ms"
               f"   (attacker's view; reply: {r['reply']})")
@@ -350,7 +351,7 @@ def _simulated_panda() -> Any:
 
 
 def _serve(rx_max: int | None = None, sim: bool = False) -> None:
-    if rx_max is not None:  # measure zenoh's transport cap too (make_config does not set it)
+    if rx_max is not None:  # another zenoh transport cap than make_config's RX_MAX_MESSAGE
         from forethought.architecture.bus import session
 
         plain = session.make_config

@@ -133,9 +133,10 @@ def _ask(raw: zenoh.Session, key: str, payload: bytes | None) -> tuple[bool, dic
 
 
 HOSTILE: list[tuple[str, bytes, str]] = [
-    # 8 MB here; bench_bus --hostile sends 100 MB and times it
-    ("8 MB", b"[" * (8 * 1024 * 1024), "payload of 8388608 bytes is larger than the "
-                                      "limit of 65536 bytes"),
+    # 512 KiB: beyond our cap, within zenoh's (config.RX_MAX_MESSAGE, 1 MiB), which drops
+    # larger messages unread (test below); bench_bus --hostile sends 100 MB and times it
+    ("512 KiB", b"[" * (512 * 1024), "payload of 524288 bytes is larger than the "
+                                    "limit of 65536 bytes"),
     ("n = 10000", b'{"command": null, "n": 10000}', "request.n: expected an integer from 1 to 60"),
     ("400 digits", b'{"command": null, "n": ' + b"7" * 400 + b"}", "request.n: integer literal"),
     ("5000 digits", b'{"command": {"arms": {"left": {"q": [' + b"7" * 5000 + b"]}}}}",
@@ -159,6 +160,18 @@ def test_hostile_step_requests_get_located_bus_errors(
     assert fragment in reply["message"], reply
     assert node.robot.read_state().time == before and node.steps == steps
     ok, state = _ask(raw, node.keys.step, b'{"command": null}')  # and it goes on serving
+    assert ok and state["time"] == pytest.approx(before + node.robot.control_dt)
+
+
+def test_messages_beyond_zenohs_receive_cap_are_dropped_unread(
+        node_and_raw: tuple[RobotNode, zenoh.Session]) -> None:
+    """8 MB (beyond ``RX_MAX_MESSAGE``): no reply, the robot unmoved, and it serves on."""
+    node, raw = node_and_raw
+    before, steps = node.robot.read_state().time, node.steps
+    replies = list(raw.get(node.keys.step, payload=b"[" * (8 * 1024 * 1024), timeout=1.0))
+    assert all(r.ok is None for r in replies), "the 8 MB step was answered"
+    assert node.robot.read_state().time == before and node.steps == steps
+    ok, state = _ask(raw, node.keys.step, b'{"command": null}')
     assert ok and state["time"] == pytest.approx(before + node.robot.control_dt)
 
 

@@ -44,6 +44,11 @@ log = logging.getLogger("forethought.bus")
 LEASE = 1.0  # s, transport lease: a silent peer is dropped after this long
 HANDSHAKE_TIMEOUT = 1.0  # s, open/accept of one transport (also bounds close)
 CONNECT_RETRY = (0.2, 1.0)  # s, first and longest wait between connection attempts
+#: bytes: zenoh drops any received message larger than this before it is buffered whole
+#: (its default is 1 GiB: one 100 MB query made a node's memory grow 5.6x before our own
+#: size check could refuse it). Our largest message, an event or a reply, is a few kB;
+#: requests above ``codec.MAX_REQUEST_BYTES`` but below this get a located ``bus`` error.
+RX_MAX_MESSAGE = 1 << 20
 
 #: Link protocols an endpoint may name; zenoh supports more, these are the ones built in
 #: to the eclipse-zenoh wheel that make sense here.
@@ -104,7 +109,8 @@ def safe_defaults(listen: list[str], connect: list[str], lease: float) -> dict[s
             "period_increase_factor": 2,
         }},
         "transport": {
-            "link": {"tx": {"lease": max(1, round(lease * 1000))}},
+            "link": {"tx": {"lease": max(1, round(lease * 1000))},
+                     "rx": {"max_message_size": RX_MAX_MESSAGE}},
             "unicast": {"open_timeout": int(HANDSHAKE_TIMEOUT * 1000),
                         "accept_timeout": int(HANDSHAKE_TIMEOUT * 1000)},
         },
