@@ -92,6 +92,52 @@ VISION_STD_FLOOR = 1e-3
 PARK_DEPTH = 10.0
 
 
+def vision_seed(rng: np.random.Generator) -> np.random.SeedSequence:
+    """The key of a world's vision noise: a child of ``rng``'s seed sequence.
+
+    Spawning a child does not advance ``rng``: the other sensors' noise stays
+    what it was for the seed. A generator without a seed sequence gives one
+    64-bit draw instead (at construction, so still a function of the seed).
+    """
+    seq = rng.bit_generator.seed_seq
+    if isinstance(seq, np.random.SeedSequence):
+        return seq.spawn(1)[0]
+    return np.random.SeedSequence(int(rng.integers(2**63)))
+
+
+def vision_noise(seed: np.random.SeedSequence | None, reading: int, n_objects: int,
+                 std: float) -> np.ndarray:
+    """Vision's position noise for the physics reading number ``reading``.
+
+    A pure function of ``(seed, reading)``: the generator is the child of
+    ``seed`` numbered ``reading`` (its spawn key extended by it), so the noise
+    of a reading does not depend on how many readings were observed before
+    it, nor on how often this one is. Row ``i`` is the same whatever
+    ``n_objects`` is (draws are row-major), so adding an object later leaves
+    the others' noise as it was.
+
+    Parameters
+    ----------
+    seed : numpy.random.SeedSequence or None
+        The world's vision key (:func:`vision_seed`); ``None``: noise-free.
+    reading : int
+        Which reading: the physics step count, >= 0.
+    n_objects : int
+        Rows wanted, one per object.
+    std : float
+        m, standard deviation of each coordinate's noise; <= 0: noise-free.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_objects, 3)
+        m, to add to each object's true position (x, y, z).
+    """
+    if seed is None or std <= 0.0:
+        return np.zeros((n_objects, 3))
+    child = np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, int(reading)))
+    return np.random.default_rng(child).normal(0.0, std, size=(n_objects, 3))
+
+
 def _copy_state(state: RobotState, time: float) -> RobotState:
     """A copy the caller may change without touching the cached reading."""
     return RobotState(
@@ -170,7 +216,9 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         self._by_body: dict[int, str] = {}
         self._removed: set[str] = set()
         self._unforeseen: dict[str, ObjectSpec] = {}  # added with seen_within
-        self._unforeseen_rng: np.random.Generator | None = None  # their vision noise
+        # Vision noise is a function of the physics reading (vision_noise), keyed by a
+        # child of rng's seed: reading it, however often, draws nothing from rng.
+        self._vision_seed = None if rng is None else vision_seed(rng)
         self._pushes: list[tuple[int, Push]] = []
         self._steps = 0
         self._saved: dict[int, SavedState] = {}
@@ -247,10 +295,6 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
         self._add_body(spec, fixed, seen_within)
         if seen_within is not None:
             self._unforeseen[spec.name] = spec
-            if self._unforeseen_rng is None and self.rng is not None:
-                # Its own stream (spawning does not advance the world's): an obstacle seen
-                # or not leaves the noise of every other sensor as it was for this seed.
-                self._unforeseen_rng = self.rng.spawn(1)[0]
         self._raw = None
         self._forget_velocities()
 
@@ -346,7 +390,10 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
     def observe_objects(self) -> dict[str, ObjectObservation]:
         """Vision: every declared object; noisy position, exact orientation; hidden: invisible.
 
-        Like :meth:`read_state`, one noisy observation per reading of the physics.
+        Like :meth:`read_state`, one noisy observation per reading of the physics. Its
+        noise is a function of the physics step count alone (:func:`vision_noise`):
+        any number of observations, by anyone, at any time, draws nothing from the
+        world's generator, so reads never change an episode (issue 9).
         """
         raw = self._read_raw()
         if self._seen is None or self._seen[0] is not raw:
@@ -355,8 +402,12 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
 
     def _look(self) -> dict[str, ObjectObservation]:
         std = self.noise.vision_position if self.noise is not None else 0.0
+        # One row per object ever added, in the order added: whether an object is seen,
+        # hidden or removed leaves every other object's noise as it is.
+        noise = vision_noise(self._vision_seed, self._steps, len(self._objects), std)
         out = {}
-        for name, obj in self._objects.items():
+        for row, (name, obj) in enumerate(self._objects.items()):
+            shape, size = None, None
             if obj.seen_within is not None:
                 # An object the task does not declare: vision knows of it only while it
                 # sees it, and then reports what it makes of it (shape and size).
@@ -364,14 +415,11 @@ class PhysicsWorld(ObjectsMixin, ContactsMixin, SnapshotsMixin):
                     continue
                 spec = self._unforeseen[name]
                 shape, size = spec.shape, spec.size
-                rng = self._unforeseen_rng
-            else:
-                shape, size, rng = None, None, self.rng
             pose = None if name in self._removed else self._pose_of(obj.body)
             if pose is None or pose.position[2] < VISIBLE_MIN_Z:
                 out[name] = ObjectObservation(name, False, None, max(std, VISION_STD_FLOOR))
                 continue
-            p = gaussian(np.array(pose.position), std, rng)
+            p = np.array(pose.position) + noise[row]
             seen = Pose((float(p[0]), float(p[1]), float(p[2])), pose.orientation)
             out[name] = ObjectObservation(name, True, seen, max(std, VISION_STD_FLOOR),
                                           shape, size)
