@@ -104,7 +104,8 @@ def test_remote_robot_equals_driving_the_robot_directly(buses: tuple[Bus, Bus]) 
         assert remote.observe_objects() == direct.observe_objects()
         # the robot behind the node saw the same commands, decoded faithfully
         assert len(served.commands) == len(direct.commands) == len(_commands())
-        assert remote.round_trips == 1 + 2 + len(_commands()) + 1  # info, states, steps, observe
+        # info, claim, states, steps, observe
+        assert remote.round_trips == 1 + 1 + 2 + len(_commands()) + 1
         assert remote.bus_seconds > 0.0
         remote.close()
 
@@ -141,13 +142,17 @@ def test_robot_faults_keep_their_kind(bus: Bus) -> None:
 def test_plain_client_with_a_bad_request_gets_a_precise_error(bus: Bus) -> None:
     keys = robot_keys("p")
     with RobotNode(bus, make_mock(), name="p"):
+        # A plain client drives as RemoteRobot does: its liveliness token, then the claim.
+        bus.declare_token(keys.driver("plain"))
+        token = bus.query(keys.claim, {"driver": "plain"})["token"]
         with pytest.raises(BusError, match=r"unknown field 'comand' \(did you mean 'command'"):
-            bus.query(keys.step, {"comand": None, "n": 1})
+            bus.query(keys.step, {"comand": None, "n": 1, "token": token, "seq": 1})
         with pytest.raises(BusError, match=r"request.n: expected an integer from 1 to 10000"):
-            bus.query(keys.step, {"command": None, "n": 0})
+            bus.query(keys.step, {"command": None, "n": 0, "token": token, "seq": 2})
         reply = bus.query(keys.step, {"command": {"grippers": {"left": {
-            "width": 0.0, "speed": 0.1, "force": 3.0}}}, "n": 1})
+            "width": 0.0, "speed": 0.1, "force": 3.0}}}, "n": 1, "token": token, "seq": 3})
         assert reply["grippers"]["left"]["width"] < 0.08
+        assert reply["seq"] == 3  # a malformed step uses up its number too
 
 
 def test_node_stopped_next_call_raises(buses: tuple[Bus, Bus]) -> None:

@@ -11,11 +11,14 @@ Public API::
         .query(key, obj=None, *, timeout=1.0) -> obj
         .declare_token(key) -> Token   .watch(key) -> LivelinessWatch   .alive_tokens(key)
         .locators() -> list[str]   .peers() -> list[str]   .release(obj)   .close()
-    RemoteRobot(bus, robot="robot", timeout=1.0, *, wait=5.0)  # RobotInterface (the client)
+    RemoteRobot(bus, robot="robot", timeout=1.0, *, wait=5.0, claim=True)  # RobotInterface
+        .release()  .close()  .shutdown_node()     # the client, the robot's one driver
     RobotNode(bus, robot, name="robot", info=None)  # serves any RobotInterface (the server)
         .start()  .stop()  .run_forever(stop_event=None)   # context manager
+    Denied (BusError): a request the node refused   StepMismatch (RuntimeFault): bad reply
     serve_robot(robot, *, listen=(), connect=(), name="robot", ...) -> str  # open, serve, close
     robot_keys(robot) -> RobotKeys   episode_events(episode_id) -> str   check_name(value, what)
+    episode_history(episode_id) -> str             # the events so far, for late joiners
     codec: JSON payloads (state/command/observation/pose/error <-> dict, dumps/loads)
 
 The robot protocol is all here, side by side: client (``remote``), server
@@ -25,6 +28,7 @@ lists every key expression and payload. The bus knows robots only through
 """
 
 from forethought.architecture.bus import codec
+from forethought.architecture.bus.codec import Denied
 from forethought.architecture.bus.config import LEASE, check_endpoint, make_config
 from forethought.architecture.bus.keys import (
     ALL_EPISODE_EVENTS,
@@ -34,9 +38,10 @@ from forethought.architecture.bus.keys import (
     RobotKeys,
     check_name,
     episode_events,
+    episode_history,
     robot_keys,
 )
-from forethought.architecture.bus.remote import RemoteRobot
+from forethought.architecture.bus.remote import RemoteRobot, StepMismatch
 from forethought.architecture.bus.server import RobotNode, serve_robot
 from forethought.architecture.bus.session import (
     Bus,
@@ -54,18 +59,21 @@ __all__ = [
     "LEASE",
     "PREFIX",
     "Bus",
+    "Denied",
     "LivelinessWatch",
     "Publisher",
     "RemoteRobot",
     "RobotKeys",
     "RobotNode",
     "Service",
+    "StepMismatch",
     "Subscription",
     "Token",
     "check_endpoint",
     "check_name",
     "codec",
     "episode_events",
+    "episode_history",
     "make_config",
     "robot_keys",
     "serve_robot",

@@ -20,7 +20,7 @@ Arrays are JSON lists of numbers, in the joint order of the embodiment's
                       as a task object's: box [x, y, z], cylinder [radius,
                       height], sphere [radius])
     step request      {"command": RobotCommand | null, "n": int, 1 <= n <= 10000}
-    error reply       {"kind": "rejected" | "fault" | "bus" | "input" | "error",
+    error reply       {"kind": "rejected" | "fault" | "denied" | "bus" | "input" | "error",
                        "type": exception class name, "message": str}
 
 Non-finite numbers. Standard JSON has no NaN or infinity, so a non-finite
@@ -369,10 +369,16 @@ def observations_from_dict(d: Any, where: str) -> dict[str, ObjectObservation]:
 
 # --------------------------------------------------------------------------- errors
 
+class Denied(BusError):
+    """A request the robot node refused: the sender does not hold the robot's claim, its
+    token is wrong, or its step sequence number is not the next one (kind ``denied``)."""
+
+
 #: error-reply kinds, most specific class first
 _KINDS: tuple[tuple[type[BaseException], str], ...] = (
     (CommandRejected, "rejected"),
     (RuntimeFault, "fault"),
+    (Denied, "denied"),
     (BusError, "bus"),
     (InputError, "input"),
 )
@@ -404,4 +410,80 @@ def error_from_payload(data: bytes | None, key: str) -> Exception:
         return CommandRejected(message)
     if kind == "fault":
         return RuntimeFault(message)
+    if kind == "denied":
+        return Denied(f"{key}: denied: {message}")
     return BusError(f"{key}: the remote side failed ({d.get('type', kind)}): {message}")
+
+
+# --------------------------------------------------------------------------- driving: claim
+
+
+#: Largest step sequence number: an exact integer in every JSON reader (2**53).
+MAX_SEQ = 2**53
+
+
+def claimed_request(d: Any) -> tuple[Any, str | None, int | None]:
+    """Split a mutating request into (the rest, its ``token``, its ``seq``).
+
+    ``d`` is a decoded request payload; a payload that is not an object (or
+    none) has neither. ``token`` must be a string and ``seq`` an integer from
+    1 to :data:`MAX_SEQ` where present, else they read as absent: the node
+    denies a request without a valid pair rather than parsing it further.
+    The rest is ``d`` without both fields (for :func:`step_request_from_dict`).
+    """
+    if not isinstance(d, Mapping):
+        return d, None, None
+    rest = {k: v for k, v in d.items() if k not in ("token", "seq")}
+    token = d.get("token")
+    seq = d.get("seq")
+    if not isinstance(token, str):
+        token = None
+    if isinstance(seq, bool) or not isinstance(seq, int) or not 1 <= seq <= MAX_SEQ:
+        seq = None
+    return rest, token, seq
+
+
+def driven_step_request(command: RobotCommand | None, n: int, token: str,
+                        seq: int) -> dict[str, Any]:
+    """A step request of the claim holder: ``{"command", "n", "token", "seq"}``."""
+    return {**step_request_to_dict(command, n), "token": token, "seq": int(seq)}
+
+
+def step_reply_to_dict(state: RobotState, seq: int) -> dict[str, Any]:
+    """A step reply: the RobotState (its ``time`` is the node's clock) plus the step's ``seq``."""
+    return {**state_to_dict(state), "seq": int(seq)}
+
+
+def step_reply_from_dict(d: Any, where: str) -> tuple[RobotState, int]:
+    """Read a step reply: (RobotState, seq); BusError naming ``where`` and the field."""
+    if not isinstance(d, Mapping):
+        raise _fail(where, "reply", "a JSON object (RobotState and seq)", d)
+    seq = d.get("seq")
+    if isinstance(seq, bool) or not isinstance(seq, int):
+        raise _fail(where, "reply.seq", "an integer (the step's sequence number)", seq)
+    state = state_from_dict({k: v for k, v in d.items() if k != "seq"}, where, "reply")
+    return state, seq
+
+
+def claim_request_from_dict(d: Any, where: str) -> str:
+    """Read a claim request ``{"driver": id}``: the driver's id (checked as a name by the node)."""
+    d = _obj(d, where, "request", ("driver",))
+    if not isinstance(d["driver"], str):
+        raise _fail(where, "request.driver", "a string (the driver's id)", d["driver"])
+    return d["driver"]
+
+
+def claim_to_dict(token: str, driver: str, time: float) -> dict[str, Any]:
+    """A claim reply: the token, the driver's id, ``seq`` 0 and the robot's clock (s)."""
+    return {"token": token, "driver": driver, "seq": 0, "time": float_to_json(float(time))}
+
+
+def claim_from_dict(d: Any, where: str) -> tuple[str, str, float]:
+    """Read a claim reply ``{"token", "driver", "seq": 0, "time"}``: (token, driver, time)."""
+    d = _obj(d, where, "claim", ("token", "driver", "seq", "time"))
+    for field in ("token", "driver"):
+        if not isinstance(d[field], str) or not d[field]:
+            raise _fail(where, f"claim.{field}", "a non-empty string", d[field])
+    if d["seq"] != 0 or isinstance(d["seq"], bool):
+        raise _fail(where, "claim.seq", "0 (no step taken yet)", d["seq"])
+    return d["token"], d["driver"], _num(d["time"], where, "claim.time")

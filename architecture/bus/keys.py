@@ -10,11 +10,19 @@ key expression                                     kind         payload (JSON, s
 ``forethought/robot/{robot}/observe``              query        none -> ``{name:
                                                                  ObjectObservation}``
 ``forethought/robot/{robot}/info``                 query        none -> info dict
-``forethought/robot/{robot}/shutdown``             query        none -> ``{"ok": true}``,
-                                                                 then the node stops
+``forethought/robot/{robot}/shutdown``             query        ``{"token"}`` -> ``{"ok":
+                                                                 true}``, then the node stops
+``forethought/robot/{robot}/claim``                query        ``{"driver": id}`` -> claim
+                                                                 (token, seq 0, time)
+``forethought/robot/{robot}/release``              query        ``{"token"}`` -> ``{"ok":
+                                                                 true}``: hold, unclaimed
+``forethought/robot/{robot}/driver/{driver}``      liveliness   the driver's token (no
+                                                                 payload) while it drives
 ``forethought/robot/{robot}/alive``                liveliness   (token, no payload)
 ``forethought/robot/{robot}/telemetry``            publication  RobotState after each step
 ``forethought/episode/{episode_id}/events``        publication  one trace event dict
+``forethought/episode/{episode_id}/history``       query        ``{"since": seq}`` | none
+                                                                 -> list of events so far
 =================================================  ===========  ==========================
 
 docs/bus.md has the full payload reference and plain zenoh-python examples.
@@ -88,6 +96,18 @@ class RobotKeys:
         return self._key("shutdown")
 
     @property
+    def claim(self) -> str:
+        return self._key("claim")
+
+    @property
+    def release(self) -> str:
+        return self._key("release")
+
+    def driver(self, driver: str) -> str:
+        """The liveliness key of the driver ``driver`` (its id, a key chunk) while it drives."""
+        return self._key(f"driver/{check_name(driver, 'driver id')}")
+
+    @property
     def alive(self) -> str:
         return self._key("alive")
 
@@ -104,3 +124,8 @@ def robot_keys(robot: str) -> RobotKeys:
 def episode_events(episode_id: str) -> str:
     """``forethought/episode/{episode_id}/events``, where an episode's trace events go."""
     return f"{PREFIX}/episode/{check_name(episode_id, 'episode id')}/events"
+
+
+def episode_history(episode_id: str) -> str:
+    """``forethought/episode/{episode_id}/history``: the events so far, for late joiners."""
+    return f"{PREFIX}/episode/{check_name(episode_id, 'episode id')}/history"
