@@ -32,7 +32,12 @@ from forethought.architecture.interfaces import (
     RobotState,
     Scenario,
 )
-from forethought.architecture.interfaces.errors import Diagnostic, InputError, did_you_mean
+from forethought.architecture.interfaces.errors import (
+    BusError,
+    Diagnostic,
+    InputError,
+    did_you_mean,
+)
 from forethought.architecture.scenario import load_scenario
 from forethought.architecture.taskformat import load_task
 from forethought.architecture.taskformat.model import FORMAT_VERSION, Task
@@ -223,7 +228,11 @@ def local_robot(
         node = RobotNode(bus, timed, name=ROBOT_NAME, info=robot_info(loaded, seed), feed=feed)
         node.start()
         stack.callback(node.stop)
-        yield feed, RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT), timed
+        robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT)
+        # However the episode ends (a fault, Ctrl-C, SIGTERM), the robot is released and
+        # the node holds it, before the node stops.
+        stack.callback(robot.close)
+        yield feed, robot, timed
 
 
 @contextmanager
@@ -235,28 +244,63 @@ def remote_robot(
 
     The node must serve the same task scene, scenario, seed and embodiment as
     this run, and must not have run an episode yet (its clock reads 0): a
-    mismatch is an InputError naming each difference.
+    mismatch is an InputError naming each difference. The remote robot claims
+    the node (no other session can command it meanwhile) and releases it when
+    the context ends, however it ends; the node then holds the robot.
     """
     from forethought.architecture.bus import Bus, RemoteRobot
 
     with Bus(listen=listen or [], connect=connect) as bus:
-        robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT, wait=wait)
-        expected = robot_info(loaded, seed)
-        problems = [
-            Diagnostic("", 0, 0, f"--connect {', '.join(connect)}: the robot node serves "
-                                 f"{key} {robot.info.get(key)!r}, this run expects {want!r}")
-            for key, want in expected.items()
-            if key in ("embodiment", "task", "scenario", "seed") and robot.info.get(key) != want
-        ]
-        clock = robot.read_state().time
-        if clock > 0.0:
-            problems.append(Diagnostic("", 0, 0, (
-                f"--connect {', '.join(connect)}: the robot node has already run for "
-                f"{clock:.2f} s of simulated time; start a fresh 'forethought sim' for each "
-                "episode")))
-        if problems:
-            raise InputError("", problems)
-        yield bus, robot
+        # Claimed only once the node is known to serve this episode: a refused node is
+        # left exactly as it was.
+        robot = RemoteRobot(bus, robot=ROBOT_NAME, timeout=REPLY_TIMEOUT, wait=wait,
+                            claim=False)
+        try:
+            _check_node(robot, loaded, seed, connect)
+            yield bus, robot
+        finally:
+            robot.close()
+
+
+def _check_node(robot: Any, loaded: Loaded, seed: int, connect: list[str]) -> None:
+    """Claim the node if it serves this run's episode, fresh (clock 0); else InputError."""
+    expected = robot_info(loaded, seed)
+    problems = [
+        Diagnostic("", 0, 0, f"--connect {', '.join(connect)}: the robot node serves "
+                             f"{key} {robot.info.get(key)!r}, this run expects {want!r}")
+        for key, want in expected.items()
+        if key in ("embodiment", "task", "scenario", "seed") and robot.info.get(key) != want
+    ]
+    if problems:
+        raise InputError("", problems)
+    robot.claim()
+    clock = robot.read_state().time
+    if clock > 0.0:
+        problems.append(Diagnostic("", 0, 0, (
+            f"--connect {', '.join(connect)}: the robot node has already run for "
+            f"{clock:.2f} s of simulated time; start a fresh 'forethought sim' for each "
+            "episode")))
+    if problems:
+        raise InputError("", problems)
+
+
+def history_since(request: Any, where: str) -> int:
+    """The first event a history query asks for: ``None`` (all) or ``{"since": k}``, k >= 0.
+
+    Events are numbered from 0 in the order they were published, as the
+    trace's ``seq``; a watcher that has seen events up to ``k - 1`` asks for
+    ``since`` k. BusError (naming ``where`` and the field) for anything else.
+    """
+    if request is None:
+        return 0
+    if not isinstance(request, dict) or set(request) != {"since"}:
+        raise BusError(f"{where}: request: expected none or {{\"since\": int >= 0}}, "
+                       f"got {str(request)[:80]}")
+    since = request["since"]
+    if isinstance(since, bool) or not isinstance(since, int) or since < 0:
+        raise BusError(f"{where}: request.since: expected an integer >= 0 (the first event's "
+                       f"seq), got {since!r}")
+    return since
 
 
 def _open_trace(path: Path) -> TraceWriter:
@@ -285,7 +329,9 @@ def run_episode(
 
     Events go to the trace file (if any) and, when ``bus`` is given, to
     ``forethought/episode/{episode_id}/events``; the id (task name plus a
-    random suffix) is also in the trace as ``wall_episode``. ``samples=False``
+    random suffix) is also in the trace as ``wall_episode``. While the
+    episode runs, ``forethought/episode/{episode_id}/history`` answers a
+    watcher that joins late with the events so far (:func:`history_since`). ``samples=False``
     leaves out the ``samples`` events (the time series of each state, docs/trace.md).
     """
     from forethought.architecture.bus import keys
@@ -294,6 +340,7 @@ def run_episode(
 
     episode_id = f"{loaded.task.name}-{uuid.uuid4().hex[:8]}"
     events_key = keys.episode_events(episode_id)
+    history: list[dict[str, Any]] = []  # every event so far, for late-joining watchers
 
     with ExitStack() as stack:
         writer = stack.enter_context(_open_trace(trace_path)) if trace_path is not None else None
@@ -301,8 +348,15 @@ def run_episode(
         def sink(event: str, **fields: Any) -> None:
             record = writer.write(event, **fields) if writer is not None else \
                 {"event": event, **to_json(fields)}
+            history.append(record)  # before it is published: a live event is in the history
             if bus is not None:
                 bus.publish(events_key, record)
+
+        if bus is not None:
+            history_key = keys.episode_history(episode_id)
+            service = bus.serve(history_key, lambda request: history[
+                history_since(request, history_key):])  # a slice: atomic against appends
+            stack.callback(bus.release, service)
 
         belief = BeliefWorld(loaded.embodiment, loaded.task.scene)
         stack.callback(belief.close)
