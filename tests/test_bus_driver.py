@@ -222,6 +222,7 @@ def test_driver_gone_the_node_holds_and_can_be_claimed_again(
     caplog.set_level(logging.INFO, logger="forethought.bus.server")
     with three_buses() as (node_bus, driver_bus, other), \
             RobotNode(node_bus, robot, name="r") as node:
+        telemetry = other.subscribe(KEYS.telemetry)
         driver = RemoteRobot(driver_bus, "r")
         state = driver.step(RobotCommand(
             arms={"left": ArmCommand(q=np.array([0.2, -0.1, 0.3]))},
@@ -239,6 +240,9 @@ def test_driver_gone_the_node_holds_and_can_be_claimed_again(
         assert hold is not None and hold.grippers == {}
         for arm, s in state.arms.items():
             assert np.array_equal(hold.arms[arm].q, s.q) and hold.arms[arm].dq is None
+        # Watchers see the driver's step, then the node's hold (seq 0).
+        seen = [telemetry.get(timeout=BOUND) for _ in range(2)]
+        assert [s[1]["seq"] for s in seen if s is not None] == [1, 0]
         gone = [r for r in caplog.records if "gone: holding" in r.getMessage()]
         assert len(gone) == 1 and gone[0].levelno == logging.WARNING
         assert gone[0].getMessage().startswith(f"robot 'r': driver {driver.driver} gone: "

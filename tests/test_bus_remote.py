@@ -232,6 +232,7 @@ def test_telemetry_follows_every_step(bus: Bus) -> None:
         got = [sub.get(timeout=BOUND) for _ in times]
     assert [key for key, _ in got] == [keys.telemetry] * 3  # type: ignore[misc]
     assert [state["time"] for _, state in got] == times  # type: ignore[misc]
+    assert [state["seq"] for _, state in got] == [1, 2, 3]  # type: ignore[misc]
     assert sub.get(timeout=0.05) is None
 
 

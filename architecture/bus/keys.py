@@ -4,8 +4,9 @@
 key expression                                     kind         payload (JSON, see codec)
 =================================================  ===========  ==========================
 ``forethought/robot/{robot}/step``                 query        ``{"command": RobotCommand
-                                                                 | null, "n": int}`` ->
-                                                                 RobotState
+                                                                 | null, "n": int, "token",
+                                                                 "seq"}`` -> RobotState and
+                                                                 seq
 ``forethought/robot/{robot}/state``                query        none -> RobotState
 ``forethought/robot/{robot}/observe``              query        none -> ``{name:
                                                                  ObjectObservation}``
@@ -19,7 +20,8 @@ key expression                                     kind         payload (JSON, s
 ``forethought/robot/{robot}/driver/{driver}``      liveliness   the driver's token (no
                                                                  payload) while it drives
 ``forethought/robot/{robot}/alive``                liveliness   (token, no payload)
-``forethought/robot/{robot}/telemetry``            publication  RobotState after each step
+``forethought/robot/{robot}/telemetry``            publication  each step reply (RobotState
+                                                                 and seq)
 ``forethought/episode/{episode_id}/events``        publication  one trace event dict
 ``forethought/episode/{episode_id}/history``       query        ``{"since": seq}`` | none
                                                                  -> list of events so far

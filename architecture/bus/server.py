@@ -13,8 +13,9 @@ name it declares:
   robot itself guarded by a lock so that a watcher's ``state`` query never
   interleaves with a step;
 * the liveliness token ``alive``, which vanishes when the node stops or dies;
-* the publication ``telemetry``: the state after every step, congestion
-  Drop at low priority, for watchers.
+* the publication ``telemetry``: every step reply (the state after the
+  step and its ``seq``; ``seq`` 0 for the node's own hold), congestion Drop
+  at low priority, for watchers.
 
 One driver at a time (:mod:`architecture.bus.claim`): a driver claims the
 robot and gets a token; ``step``, ``release`` and ``shutdown`` are denied
@@ -157,7 +158,7 @@ class RobotNode:
             self._services = [
                 self.bus.serve(k.claim, self._on_claim),
                 self.bus.serve(k.release, self._on_release),
-                self.bus.serve(k.step, self._on_step),
+                self.bus.serve(k.step, self._on_step, echo=self._telemetry),
                 self.bus.serve(k.state, self._on_state),
                 self.bus.serve(k.observe, self._on_observe),
                 self.bus.serve(k.info, self._on_info),
@@ -349,8 +350,8 @@ class RobotNode:
                         exc)
             return True
         self.holds += 1
-        if self._telemetry is not None:
-            self._telemetry.put(codec.state_to_dict(state))
+        if self._telemetry is not None:  # seq 0: a step of the node's, not a driver's
+            self._telemetry.put(codec.step_reply_to_dict(state, 0))
         # A driver that dies is worth a warning; one that releases the robot is not.
         log.log(level, "robot %r: %s: holding %s; claimable again", self.name, why,
                 describe_hold(state))
@@ -374,10 +375,8 @@ class RobotNode:
         command, n = codec.step_request_from_dict(rest, self.keys.step)
         state = self._call("step", lambda: self.robot.step(command, n))
         self.steps += 1
-        reply = codec.state_to_dict(state)
-        if self._telemetry is not None:  # the bare RobotState, as watchers have it
-            self._telemetry.put(reply)
-        return {**reply, "seq": seq}  # codec.step_reply_to_dict, without encoding twice
+        # Its encoded bytes also go out on telemetry (echo), after the reply.
+        return codec.step_reply_to_dict(state, seq if seq is not None else 0)
 
     def _on_state(self, _request: Any) -> Any:
         return codec.state_to_dict(self._call("read_state", self.robot.read_state))
