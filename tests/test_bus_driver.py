@@ -279,6 +279,29 @@ def test_shutdown_needs_the_token() -> None:
         assert not node.running
 
 
+def test_an_interrupted_connected_episode_releases_the_robot_and_the_node_holds_it() -> None:
+    """Ctrl-C or SIGTERM of ``run --connect`` end the episode (the executor records the
+    fault); leaving ``remote_robot`` then releases the robot, and the node holds it."""
+    from forethought.architecture.runner import load_all, remote_robot, robot_info
+
+    loaded = load_all("pick_and_place", "panda")
+    robot = make_mock()
+    with Bus(listen=["tcp/127.0.0.1:0"]) as node_bus, \
+            RobotNode(node_bus, robot, name="robot", info=robot_info(loaded, 4)) as node:
+        with pytest.raises(KeyboardInterrupt), \
+                remote_robot(loaded, 4, node_bus.locators()) as (_bus, remote):
+            assert node.driver == remote.driver
+            remote.step(None, 3)
+            raise KeyboardInterrupt("SIGTERM")
+        assert node.driver is None and node.holds == 1
+        assert robot.commands[-1] is not None and robot.commands[-1].grippers == {}
+        # and a refused node (another episode's) is left exactly as it was: never claimed
+        with pytest.raises(Exception, match="this run expects 5"), \
+                remote_robot(loaded, 5, node_bus.locators()):
+            pass
+        assert node.driver is None and node.holds == 1 and len(robot.commands) == 2
+
+
 @pytest.mark.parametrize(("request_", "expected"), [
     (None, 0), ({"since": 0}, 0), ({"since": 17}, 17)])
 def test_history_since_reads_where_to_start(request_: Any, expected: int) -> None:
