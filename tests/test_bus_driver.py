@@ -230,9 +230,17 @@ def test_driver_gone_the_node_holds_and_can_be_claimed_again(
         held_before = len(robot.commands)
         t0 = time.monotonic()
         driver_bus.close()  # the driver's session ends: its liveliness token vanishes
-        while node.driver is not None and time.monotonic() - t0 < GONE_BOUND:
-            time.sleep(0.01)
-        assert node.driver is None, "the node never noticed its driver gone"
+        # A successor claims as soon as the node lets it: never before the hold is done
+        # (its clock check would fail on the hold's control period otherwise).
+        successor = None
+        while successor is None:
+            assert time.monotonic() - t0 < GONE_BOUND, "the node never noticed its driver gone"
+            try:
+                successor = RemoteRobot(other, "r")
+            except Denied as err:
+                assert f"is driven by {driver.driver}" in str(err)
+                time.sleep(0.005)
+        assert node.driver == other.zid
         # One hold, stepped by the node: arms at their measured posture, no gripper
         # command (each keeps its own: the right one its 12 N grip).
         assert node.holds == 1 and len(robot.commands) == held_before + 1
@@ -240,17 +248,16 @@ def test_driver_gone_the_node_holds_and_can_be_claimed_again(
         assert hold is not None and hold.grippers == {}
         for arm, s in state.arms.items():
             assert np.array_equal(hold.arms[arm].q, s.q) and hold.arms[arm].dq is None
-        # Watchers see the driver's step, then the node's hold (seq 0).
+        # Watchers see the driver's step and the node's hold (seq 0; published from
+        # another thread, it may overtake the step's echo).
         seen = [telemetry.get(timeout=BOUND) for _ in range(2)]
-        assert [s[1]["seq"] for s in seen if s is not None] == [1, 0]
+        assert sorted(s[1]["seq"] for s in seen if s is not None) == [0, 1]
         gone = [r for r in caplog.records if "gone: holding" in r.getMessage()]
         assert len(gone) == 1 and gone[0].levelno == logging.WARNING
         assert gone[0].getMessage().startswith(f"robot 'r': driver {driver.driver} gone: "
                                                "holding arms 'left', 'right' at their posture")
         assert "gripper 'right' keeping its command (width" in gone[0].getMessage()
-        # Claimable again, by anyone who can reach it.
-        successor = RemoteRobot(other, "r")
-        assert node.driver == other.zid
+        # The successor's steps continue from the hold (its clock check holds).
         assert successor.step(None).time == pytest.approx(state.time + 2 * driver.control_dt)
 
 

@@ -49,7 +49,9 @@ class Claim:
 
     ``seq`` is the sequence number of the last step request the node took
     (applied, or refused by the robot's own checks: either way that number is
-    used up); the next step must carry ``seq + 1``.
+    used up); the next step must carry ``seq + 1``. ``ended`` is set when the
+    claim ends (its driver's requests are refused from then on), ``released``
+    once the node has held the robot and can be claimed again.
     """
 
     driver: str
@@ -58,6 +60,7 @@ class Claim:
     seq: int = 0
     since: float = field(default_factory=time.monotonic)
     ended: threading.Event = field(default_factory=threading.Event)
+    released: threading.Event = field(default_factory=threading.Event)
 
 
 def hold_command(state: RobotState) -> RobotCommand:

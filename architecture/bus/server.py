@@ -180,6 +180,7 @@ class RobotNode:
             claim, self._claim = self._claim, None
         if claim is not None:  # the node goes: no hold, nobody could claim it afterwards
             claim.ended.set()
+            claim.released.set()
             self.bus.release(claim.watch)
         if token is not None:
             self.bus.release(token)
@@ -274,7 +275,7 @@ class RobotNode:
         rest, token, seq = codec.claimed_request(request)
         with self._claim_lock:
             claim = self._claim
-            if claim is None:
+            if claim is None or claim.ended.is_set():
                 raise self._deny(what, f"robot {self.name!r} is not claimed: a driver claims it "
                                        f"first ({self.keys.claim}) and sends its token with "
                                        f"every {what}")
@@ -296,6 +297,9 @@ class RobotNode:
     def _on_claim(self, request: Any) -> Any:
         driver = check_name(codec.claim_request_from_dict(request, self.keys.claim),
                             "request.driver (the driver's id)")
+        ending = self._claim
+        if ending is not None and ending.ended.is_set():  # being held: claimable in a moment
+            ending.released.wait(TOKEN_WAIT)
         with self._claim_lock:
             if self._claim is not None:
                 held = self._claim
@@ -331,31 +335,41 @@ class RobotNode:
                 return
 
     def _end_claim(self, claim: Claim, why: str, level: int = logging.WARNING) -> bool:
-        """Drop ``claim`` if it is still the current one, then hold the robot. Thread-safe."""
+        """End ``claim`` if it is still the current one: hold the robot, then free it.
+
+        Thread-safe. The claim is marked ended first (its requests are denied from
+        then on) and dropped only after the hold, so that a new driver's claim,
+        which waits for that, reads the clock after the hold.
+        """
         with self._claim_lock:
-            if self._claim is not claim:
+            if self._claim is not claim or claim.ended.is_set():
                 return False
-            self._claim = None
             claim.ended.set()
         self.bus.release(claim.watch)
-        if claim.seq == 0:  # it never stepped the robot: its commands are as they were
-            log.log(level, "robot %r: %s before any step: nothing to hold; claimable again",
-                    self.name, why)
-            return True
         try:
-            state = self._call("hold", self._hold)
-        except Exception as exc:  # the robot keeps its last commands; say so
-            log.warning("robot %r: %s: the hold command failed (%s: %s); the robot keeps its "
-                        "last commands; claimable again", self.name, why, type(exc).__name__,
-                        exc)
+            if claim.seq == 0:  # it never stepped the robot: its commands are as they were
+                log.log(level, "robot %r: %s before any step: nothing to hold; claimable "
+                        "again", self.name, why)
+                return True
+            try:
+                state = self._call("hold", self._hold)
+            except Exception as exc:  # the robot keeps its last commands; say so
+                log.warning("robot %r: %s: the hold command failed (%s: %s); the robot keeps "
+                            "its last commands; claimable again", self.name, why,
+                            type(exc).__name__, exc)
+                return True
+            self.holds += 1
+            if self._telemetry is not None:  # seq 0: a step of the node's, not a driver's
+                self._telemetry.put(codec.step_reply_to_dict(state, 0))
+            # A driver that dies is worth a warning; one that releases the robot is not.
+            log.log(level, "robot %r: %s: holding %s; claimable again", self.name, why,
+                    describe_hold(state))
             return True
-        self.holds += 1
-        if self._telemetry is not None:  # seq 0: a step of the node's, not a driver's
-            self._telemetry.put(codec.step_reply_to_dict(state, 0))
-        # A driver that dies is worth a warning; one that releases the robot is not.
-        log.log(level, "robot %r: %s: holding %s; claimable again", self.name, why,
-                describe_hold(state))
-        return True
+        finally:
+            with self._claim_lock:
+                if self._claim is claim:
+                    self._claim = None
+            claim.released.set()
 
     def _hold(self) -> Any:
         # Inside _call's robot lock: reading the posture and holding it are one act.
