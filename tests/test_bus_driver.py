@@ -27,7 +27,14 @@ import numpy as np
 import pytest
 from bus_support import RejectingRobot, make_mock, run_bounded
 
-from forethought.architecture.bus import Bus, Denied, RemoteRobot, StepMismatch, robot_keys
+from forethought.architecture.bus import (
+    Bus,
+    Denied,
+    RemoteRobot,
+    StepMismatch,
+    codec,
+    robot_keys,
+)
 from forethought.architecture.bus.claim import Throttle, hold_command
 from forethought.architecture.bus.server import RobotNode
 from forethought.architecture.interfaces import ArmCommand, GripperCommand, RobotCommand
@@ -307,6 +314,35 @@ def test_an_interrupted_connected_episode_releases_the_robot_and_the_node_holds_
                 remote_robot(loaded, 5, node_bus.locators()):
             pass
         assert node.driver is None and node.holds == 1 and len(robot.commands) == 2
+
+
+def test_denied_round_trips_as_its_own_kind() -> None:
+    payload = codec.error_to_dict(Denied("robot 'r' is driven by abc"))
+    assert payload == {"kind": "denied", "type": "Denied",
+                       "message": "robot 'r' is driven by abc"}
+    back = codec.error_from_payload(codec.dumps(payload), "k/step")
+    assert type(back) is Denied and isinstance(back, BusError)
+    assert str(back) == "k/step: denied: robot 'r' is driven by abc"
+
+
+def test_claim_and_step_reply_payloads_are_read_strictly() -> None:
+    state = make_mock().read_state()
+    back, seq = codec.step_reply_from_dict(
+        json.loads(codec.dumps(codec.step_reply_to_dict(state, 7))), "k")
+    assert seq == 7 and back.time == state.time
+    with pytest.raises(BusError, match=r"k: reply.seq: expected an integer"):
+        codec.step_reply_from_dict(codec.state_to_dict(state), "k")
+    assert codec.claim_from_dict(codec.claim_to_dict("t0k", "me", 1.5), "k") == ("t0k", "me", 1.5)
+    with pytest.raises(BusError, match=r"k: claim.seq: expected 0"):
+        codec.claim_from_dict({**codec.claim_to_dict("t", "me", 0.0), "seq": 3}, "k")
+    with pytest.raises(BusError, match=r"k: claim.token: expected a non-empty string"):
+        codec.claim_from_dict(codec.claim_to_dict("", "me", 0.0), "k")
+    # token and seq split off a step request; odd ones read as absent (then denied)
+    rest, token, seq = codec.claimed_request({"command": None, "n": 2, "token": "t", "seq": 4})
+    assert (rest, token, seq) == ({"command": None, "n": 2}, "t", 4)
+    for odd in ({"token": 5, "seq": True}, {"token": None, "seq": 0}, {"seq": 2**60}):
+        assert codec.claimed_request(odd)[1:] == (None, None)
+    assert codec.claimed_request([1, 2]) == ([1, 2], None, None)
 
 
 @pytest.mark.parametrize(("request_", "expected"), [
