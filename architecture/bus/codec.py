@@ -20,6 +20,8 @@ Arrays are JSON lists of numbers, in the joint order of the embodiment's
                       as a task object's: box [x, y, z], cylinder [radius,
                       height], sphere [radius])
     step request      {"command": RobotCommand | null, "n": int, 1 <= n <= 10000}
+                      plus the driver's "token" and "seq" (the claim, at the end)
+    step reply        RobotState plus "seq": int (the step's sequence number)
     error reply       {"kind": "rejected" | "fault" | "denied" | "bus" | "input" | "error",
                        "type": exception class name, "message": str}
 
