@@ -150,18 +150,35 @@ def test_every_documented_message_round_trips_through_a_node(
     assert not missing, f"query keys documented without an example: {sorted(missing)}"
     samples = {ex.leaf: (ex, client.subscribe(f"{prefix}/{ex.leaf}"))
                for ex in found if ex.role == "sample"}
-    # shutdown ends the node: its examples go last
-    order = sorted(groups.items(), key=lambda item: item[0][0] == "shutdown")
+    # The page's driver claims the robot under the id of its claim example; its
+    # liveliness token comes first (a claim the node cannot see alive is denied).
+    claim = next(ex for ex in found if ex.leaf == "claim" and ex.role == "request")
+    client.declare_token(f"{prefix}/driver/{claim.value['driver']}")
+    documented_token = next(ex for ex in found if ex.leaf == "claim" and ex.role == "reply")
+    token = {"documented": documented_token.value["token"], "actual": ""}
+    # release hands the robot back and shutdown ends the node: they go last, and
+    # shutdown after a fresh claim (its token is the documented one, replaced too)
+    order = sorted(groups.items(), key=lambda item: {"release": 1, "shutdown": 2}.get(
+        item[0][0], 0))
     for (leaf, tag), group in order:
+        if leaf == "shutdown":
+            ok, data = client.query_bytes(f"{prefix}/claim", claim.text.encode(), timeout=BOUND)
+            assert ok, f"{claim.where()}: the re-claim after release failed: {data!r}"
+            token["actual"] = json.loads(data)["token"]
         requests = [ex for ex in group if ex.role == "request"]
         answers = [ex for ex in group if ex.role in ("reply", "error")]
         assert len(requests) <= 1 and len(answers) == 1, (
             f"{group[0].where()}: expected at most one request and exactly one reply or "
             f"error for {leaf} {tag}, found {[ex.role for ex in group]}")
         (answer,) = answers
-        payload = requests[0].text.encode() if requests else None
+        text = requests[0].text if requests else None
+        if text is not None and token["actual"]:  # each claim draws its own token
+            text = text.replace(token["documented"], token["actual"])
+        payload = text.encode() if text is not None else None
         ok, data = client.query_bytes(f"{prefix}/{leaf}", payload, timeout=BOUND)
         got = json.loads(data)
+        if leaf == "claim" and ok:
+            token["actual"] = got["token"]
         if answer.role == "reply":
             assert ok, f"{answer.where()}: the node answered with an error: {got}"
             diff = shape_diff(got, answer.value)

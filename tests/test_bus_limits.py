@@ -102,6 +102,15 @@ def test_step_periods_are_one_second_of_control() -> None:
 # --------------------------------------------------------------------------- node
 
 
+DRIVERS: dict[str, RemoteRobot] = {}
+
+
+def _serves_on(node: RobotNode, before: float) -> None:
+    """The node's driver steps once, and the clock advances one period from ``before``."""
+    state = DRIVERS[node.name].step(None)
+    assert state.time == pytest.approx(before + node.robot.control_dt)
+
+
 @pytest.fixture(scope="module")
 def node_and_raw() -> Iterator[tuple[RobotNode, zenoh.Session]]:
     """A node around a MockRobot, and a plain zenoh session of an outsider linked to it."""
@@ -113,12 +122,17 @@ def node_and_raw() -> Iterator[tuple[RobotNode, zenoh.Session]]:
     conf.insert_json5("listen/endpoints", "[]")
     conf.insert_json5("connect/endpoints", json.dumps(node_bus.locators()))
     raw = zenoh.open(conf)
+    # The node's driver (issue 9: one driver per robot), on the node's own session; the
+    # outsider's requests carry no claim, and the driver's steps show the node serves on.
+    driver = RemoteRobot(node_bus, "r", timeout=BOUND)
+    DRIVERS[node.name] = driver
     try:
         deadline = time.monotonic() + BOUND
         while not any(r.ok for r in raw.liveliness().get(node.keys.alive, timeout=0.5)):
             assert time.monotonic() < deadline, "the outsider never saw the node"
         yield node, raw
     finally:
+        driver.close()
         raw.close()
         node.stop()
         assert run_bounded(node_bus.close, BOUND)[0], "Bus.close hung"
@@ -137,7 +151,9 @@ HOSTILE: list[tuple[str, bytes, str]] = [
     # larger messages unread (test below); bench_bus --hostile sends 100 MB and times it
     ("512 KiB", b"[" * (512 * 1024), "payload of 524288 bytes is larger than the "
                                     "limit of 65536 bytes"),
-    ("n = 10000", b'{"command": null, "n": 10000}', "request.n: expected an integer from 1 to 60"),
+    # valid JSON whose fields would be checked next, but an outsider's step is refused
+    # before its fields are read (one driver per robot); the driver's own n: below
+    ("n = 10000", b'{"command": null, "n": 10000}', "this step carries no claim token"),
     ("400 digits", b'{"command": null, "n": ' + b"7" * 400 + b"}", "request.n: integer literal"),
     ("5000 digits", b'{"command": {"arms": {"left": {"q": [' + b"7" * 5000 + b"]}}}}",
      r"request.command.arms.left.q[0]: integer literal of 5000"),
@@ -155,12 +171,14 @@ def test_hostile_step_requests_get_located_bus_errors(
     before, steps = node.robot.read_state().time, node.steps
     ok, reply = _ask(raw, node.keys.step, payload)
     assert not ok, what
-    assert reply["kind"] == "bus" and reply["type"] == "BusError", reply
-    assert reply["message"].startswith(node.keys.step + ": "), reply
+    if what == "n = 10000":
+        assert reply["kind"] == "denied" and reply["type"] == "Denied", reply
+    else:
+        assert reply["kind"] == "bus" and reply["type"] == "BusError", reply
+        assert reply["message"].startswith(node.keys.step + ": "), reply
     assert fragment in reply["message"], reply
     assert node.robot.read_state().time == before and node.steps == steps
-    ok, state = _ask(raw, node.keys.step, b'{"command": null}')  # and it goes on serving
-    assert ok and state["time"] == pytest.approx(before + node.robot.control_dt)
+    _serves_on(node, before)  # and it goes on serving its driver
 
 
 def test_messages_beyond_zenohs_receive_cap_are_dropped_unread(
@@ -171,8 +189,7 @@ def test_messages_beyond_zenohs_receive_cap_are_dropped_unread(
     replies = list(raw.get(node.keys.step, payload=b"[" * (8 * 1024 * 1024), timeout=1.0))
     assert all(r.ok is None for r in replies), "the 8 MB step was answered"
     assert node.robot.read_state().time == before and node.steps == steps
-    ok, state = _ask(raw, node.keys.step, b'{"command": null}')
-    assert ok and state["time"] == pytest.approx(before + node.robot.control_dt)
+    _serves_on(node, before)
 
 
 def test_oversized_requests_are_refused_in_the_callback(
@@ -216,11 +233,13 @@ def test_node_publishes_its_step_limit(node_and_raw: tuple[RobotNode, zenoh.Sess
     node, raw = node_and_raw
     ok, info = _ask(raw, node.keys.info, None)
     assert ok and info["max_step_periods"] == 60  # the toy robot controls at 60 Hz
-    remote = RemoteRobot(node.bus, "r")
+    remote = DRIVERS[node.name]
     before = remote.read_state().time
     assert remote.step(None, 60).time == pytest.approx(before + 1.0)
     with pytest.raises(BusError, match=r"request\.n: expected an integer from 1 to 60"):
         remote.step(None, 61)
+    with pytest.raises(BusError, match=r"request\.n: expected an integer from 1 to 60"):
+        remote.step(None, 10_000)
     assert robot_keys("r").step == node.keys.step
 
 
@@ -295,7 +314,7 @@ def test_a_flood_during_an_episode_leaves_its_trace_as_recorded(tmp_path) -> Non
         world.close()
         assert run_bounded(node_bus.close, BOUND)[0], "Bus.close hung"
     assert result.success
-    assert len(kinds) > 50 and set(kinds) == {"bus"}, (len(kinds), set(kinds))
+    assert len(kinds) > 50 and set(kinds) == {"bus", "denied"}, (len(kinds), set(kinds))
     assert refused[node.keys.step]["oversized"] > 0 and refused[node.keys.step]["busy"] == 0
     recorded = [json.loads(line) for line in (GOLDEN / f"{stem}.jsonl").read_text().splitlines()]
     actual = [json.loads(json.dumps(e))
