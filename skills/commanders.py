@@ -72,13 +72,16 @@ class CartesianLine:
     turns from the start's to ``r1`` (if given) about one fixed axis with the
     same profile. Each period solves a few damped-least-squares iterations
     from the last commanded posture toward the next point of the line and
-    clips the joint step to ``step_limit`` (counted in ``clipped``).
+    clips the joint step to ``step_limit`` (counted in ``clipped``). A target
+    closer than ``position_tol`` (m) to the last commanded tip is not moved to
+    (the IK's tolerance): a line of micrometre steps needs a finer one.
     """
 
     def __init__(self, arm: str, kin: ArmKinematics, q0: np.ndarray, p1: np.ndarray,
                  duration: float, dt: float, step_limit: np.ndarray,
-                 r1: np.ndarray | None = None) -> None:
+                 r1: np.ndarray | None = None, position_tol: float = 1e-4) -> None:
         self.arm = arm
+        self.position_tol = position_tol
         self.kin = kin
         self.q = np.asarray(q0, dtype=float).copy()
         self.p0, self.r0 = kin.fk(self.q)
@@ -105,7 +108,8 @@ class CartesianLine:
 
     def toward(self, p: np.ndarray, r: np.ndarray | None = None) -> RobotCommand:
         """Command one period's step toward tip position ``p`` (m), rotation ``r`` (start's)."""
-        ik = self.kin.ik_dls(self.q, p, self.r0 if r is None else r, max_iterations=4)
+        ik = self.kin.ik_dls(self.q, p, self.r0 if r is None else r, max_iterations=4,
+                             position_tol=self.position_tol)
         dq = ik.q - self.q
         big = np.abs(dq) > self.step_limit
         if big.any():

@@ -156,9 +156,68 @@ YIELD_SPEED = 0.003
 YIELD_MIN_SPEED = 0.0005
 YIELD_TRAVEL = 0.005
 YIELD_TIME = 0.5
+#: A bisection of the yield (:func:`yield_bisect`) stops when its bracket is this narrow (m).
+YIELD_RESOLUTION = 2e-6
 FREE_PERIODS = 8
 #: Default largest acceleration (m/s²) of the held object the squeeze must withstand.
 CARRY_ACCELERATION = 3.0
+
+
+def yield_bisect(
+    low: float,
+    high: float | None,
+    height: float,
+    error: float,
+    target: float,
+    band: float = YIELD_BAND,
+    resolution: float = YIELD_RESOLUTION,
+) -> tuple[float, float | None, float | None]:
+    """One reading of step 2b past (or at) its target: the bracket and the next height.
+
+    The wrist's vertical force less the free hand's, ``error`` (N), falls as the
+    hand rises (it carries more of the object). Rising stops at the first
+    reading at most ``target``; with stiff pad and table contacts one control
+    period of rise can carry the reading far past it (a 1 kg post believed
+    0.2 kg: from 9 N of preload to the whole 9.8 N weight in 0.1 mm, while the
+    belief ends at its 2 N), so prediction and robot would end at readings
+    their tolerance tells apart. A reading past the target by more than
+    ``band`` brackets the target between ``low`` (the highest height that read
+    carrying less) and ``height``; the hand then bisects that bracket until a
+    reading is within ``band`` of the target or the bracket is narrower than
+    ``resolution``. It never goes below ``low``, where it pressed less than at
+    the start.
+
+    Parameters
+    ----------
+    low : float
+        m above the yield's start, the highest height read with ``error > target``.
+    high : float or None
+        m, the lowest height read with ``error < target - band``; None before that.
+    height : float
+        m, the height this reading was taken at.
+    error, target, band : float
+        N: the reading, its target and the band around the target that will do.
+    resolution : float
+        m, the narrowest bracket worth halving.
+
+    Returns
+    -------
+    low, high : float, float or None
+        The bracket after this reading.
+    next : float or None
+        m, the height to go to; None to stop where the hand is.
+    """
+    if high is None and target - band <= error <= target:
+        return low, high, None  # the first reading past the target is close enough
+    if high is not None and abs(error - target) <= band:
+        return low, high, None
+    if error < target - band:
+        high = height if high is None else min(high, height)
+    elif error > target:
+        low = max(low, height)
+    if high is None or high - low < resolution:
+        return low, high, None
+    return low, high, 0.5 * (low + high)
 
 
 class HapticGrasp(Skill):
@@ -262,6 +321,8 @@ class HapticGrasp(Skill):
         self.yielded = 0.0  # m, the hand's vertical yield (step 2b)
         self.yield_start = 0.0
         self.yield_from = np.zeros(3)
+        self.yield_low = 0.0  # m, the highest yield read carrying less than the target
+        self.yield_high: float | None = None  # m, the lowest read past it beyond the band
         # _choose set self.error if no grasp fits or the hand holds none it was asked for;
         # that reason comes first.
         try:
@@ -464,12 +525,21 @@ class HapticGrasp(Skill):
             q = np.asarray(state.arms[arm].q, dtype=float)
             self.yield_from = kin.fk(q)[0]
             self.yield_start = state.time
+            # Micrometre steps: the IK's default tolerance (0.1 mm) would ignore the bisection's.
             self.yield_line = CartesianLine(arm, kin, q, self.yield_from, 1.0,
-                                            self.ctx.control_dt, max_step(self.ctx, kin))
-        elif (error <= target
-              or abs(self.yielded) >= YIELD_TRAVEL - 1e-12
+                                            self.ctx.control_dt, max_step(self.ctx, kin),
+                                            position_tol=0.1 * YIELD_RESOLUTION)
+        elif ((abs(self.yielded) >= YIELD_TRAVEL - 1e-12 and error > target)
               or state.time - self.yield_start >= YIELD_TIME - 1e-9):
             return None
+        elif self.yield_high is not None or error <= target:
+            # At the target, or past it: bisect between the last heights on either side.
+            self.yield_low, self.yield_high, height = yield_bisect(
+                self.yield_low, self.yield_high, self.yielded, error, target)
+            if height is None:
+                return None  # at the target (or the bracket is as fine as it gets)
+            self.yielded = height
+            return self.yield_line.toward(self.yield_from + np.array([0.0, 0.0, height]))
         # The hand carries less than the target (or the object pushes it up): move up.
         speed = float(np.clip(YIELD_GAIN * (error - target), YIELD_MIN_SPEED, YIELD_SPEED))
         self.yielded = min(self.yielded + speed * self.ctx.control_dt, YIELD_TRAVEL)
