@@ -59,6 +59,16 @@ EventSink = Callable[..., None]  # sink(event_name, **fields)
 
 #: The state name of what is perceived before the first state runs.
 START = "(start)"
+#: The surprise policies (``State.on_surprise``) that re-predict a surprising state.
+REPREDICTING = frozenset({"retry", "repredict"})
+#: The belief's fields a belief update learns (a model change worth re-predicting for);
+#: positions and visibility are re-observed, not learned.
+LEARNED_FIELDS = frozenset({"mass", "size", "friction"})
+
+
+def learned(updates: list[dict[str, Any]]) -> bool:
+    """Whether belief-update events changed a model quantity (:data:`LEARNED_FIELDS`)."""
+    return any(u.get("field") in LEARNED_FIELDS for u in updates)
 
 
 @dataclass
@@ -289,7 +299,8 @@ class Episode:
 
         with self._skill_code(cs):
             skill = self._skill(cs)
-            pred = self.belief.predict(run, arms=self._state_arms(cs))
+            pred = self.belief.predict(run, arms=self._state_arms(cs),
+                                       keep_start=cs.state.on_surprise in REPREDICTING)
         wall = time.perf_counter() - t0
         self.timings["predict"] += wall
         self._pred = pred
@@ -365,14 +376,33 @@ class Episode:
             if pred is not None:
                 surprises = compare(cs.path, pred.signals, observed, self.tolerances,
                                     beliefs=self.belief, signals=cs.spec.signals)
+                if any(s.level >= 3 for s in surprises):
+                    # The belief's bodies may change (an object added): no snapshot may be held.
+                    self.belief.release(pred)
                 self.belief.adopt(pred)
             self.sink("outcome", path=cs.path, outcome=result.outcome, skipped=False,
                       message=result.message, duration=result.duration, signals=observed)
             self._samples(cs, "acted", self._recorder)
+            policy = cs.state.on_surprise
+            updates: list[dict[str, Any]] = []
+            if policy != "record":
+                updates = update_belief(self.belief, observed, surprises,
+                                        signals=cs.spec.signals)
+            explained: list[Surprise] = []
+            if pred is not None:
+                try:
+                    if pred.start_state is not None and learned(updates) and any(
+                            s.level == 1 for s in surprises):
+                        surprises, explained = self._explain(cs, pred, observed, surprises,
+                                                             updates)
+                finally:
+                    self.belief.release(pred)
             for s in surprises:
                 self.sink("surprise", **s.as_dict())
-            for u in update_belief(self.belief, observed, surprises, signals=cs.spec.signals):
+            for u in updates:
                 self.sink("belief_update", path=cs.path, **u)
+            for s in explained:
+                self.sink("explained", **s.as_dict())
             outcome = result.outcome
             report = StateReport(cs.path, cs.implementation,
                                  pred.result.outcome if pred else None, outcome, False,
@@ -382,6 +412,39 @@ class Episode:
             self.on_state(report)
         self.timings["perceive"] += time.perf_counter() - t0
         return outcome
+
+    def _explain(self, cs: CompiledState, pred: Prediction, observed: Mapping[str, Any],
+                 surprises: list[Surprise], updates: list[dict[str, Any]]
+                 ) -> tuple[list[Surprise], list[Surprise]]:
+        """Re-predict ``cs`` with what the belief learned: which surprises does it explain?
+
+        Level 1 of the policy (docs/surprises.md): the state is run again in
+        the belief from where it started, with the learned quantities (a mass,
+        a size), and its observed signals compared with that re-prediction. A
+        level-1 surprise on a channel the re-prediction now matches is a
+        consequence of what was learned, not news: it is recorded as an
+        ``explained`` event, not a surprise. The surprises the learning was
+        made from (the updates' ``reason`` channels) stay surprises, as do
+        levels 2 and 3. Returns (surprises, explained).
+        """
+        t0 = time.perf_counter()
+        with self._skill_code(cs):
+            skill = self._skill(cs)
+            again = self.belief.repredict(pred, lambda robot: run_skill(skill, robot))
+        still = {s.channel for s in compare(cs.path, again.signals, observed, self.tolerances,
+                                            beliefs=self.belief, signals=cs.spec.signals)}
+        reasons = {part for u in updates for part in str(u["reason"]).split(",")}
+        kept = [s for s in surprises
+                if s.level != 1 or s.channel in still or s.channel in reasons]
+        explained = [s for s in surprises if s not in kept]
+        wall = time.perf_counter() - t0
+        self.timings["predict"] += wall
+        self.sink("reprediction", path=cs.path, outcome=again.result.outcome,
+                  message=again.result.message, signals=again.signals, wall_seconds=wall,
+                  learned=sorted({f"{u['object']}.{u['field']}" for u in updates
+                                  if u["field"] in LEARNED_FIELDS}),
+                  explained=[s.channel for s in explained])
+        return kept, explained
 
     def exit(self, path: str, outcome: str, target: str | None,
              bound: Traversal | None = None) -> None:

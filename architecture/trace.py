@@ -19,6 +19,8 @@ samples         ``path``, ``phase`` (``predicted`` after the prediction,
 outcome         the actual outcome and signals
 surprise        :meth:`Surprise.as_dict` fields
 belief_update   what changed in the belief
+reprediction    the state run again in the belief with what it learned (docs/surprises.md)
+explained       a would-be surprise the reprediction explains (:meth:`Surprise.as_dict`)
 state_exit      path, outcome, next state
 episode_end     ``success`` (bool), ``sim_time`` (s), ``wall_time`` (s), ...
 ==============  =============================================================
@@ -72,6 +74,8 @@ EVENT_NAMES: tuple[str, ...] = (
     "outcome",
     "surprise",
     "belief_update",
+    "reprediction",
+    "explained",
     "state_exit",
     "episode_end",
 )

@@ -112,6 +112,10 @@ class Prediction:
     open: bool = True  # False once adopted or discarded
     #: The strongest unplanned robot contacts seen during the run (see :class:`_ContactWatch`).
     collisions: tuple[RobotContact, ...] = ()
+    #: A snapshot of the belief where the run started, kept (``predict(keep_start=True)``)
+    #: to re-predict the state from there (:meth:`BeliefWorld.repredict`); freed by
+    #: :meth:`BeliefWorld.release` or :meth:`BeliefWorld.discard`.
+    start_state: int | None = None
 
     @property
     def outcome(self) -> str:
@@ -368,6 +372,8 @@ class BeliefWorld:
         self,
         run: Callable[[RobotInterface], SkillResult],
         arms: Sequence[str] | None = None,
+        *,
+        keep_start: bool = False,
     ) -> Prediction:
         """Fork the belief, run ``run(self.robot)`` in it, record the signals, restore the fork.
 
@@ -380,10 +386,27 @@ class BeliefWorld:
         the error propagates.
 
         The end state stays saved in the returned :class:`Prediction`: pass it
-        to :meth:`adopt` or :meth:`discard`.
+        to :meth:`adopt` or :meth:`discard`. With ``keep_start`` the start
+        state stays saved too (``Prediction.start_state``), for
+        :meth:`repredict`; :meth:`release` (or :meth:`discard`) frees it.
         """
         arm_names = self._arms(arms)
         start = self.physics.save()
+        try:
+            result, signals, end, t0, t1, collisions = self._run(run, arm_names, start)
+        except BaseException:
+            self.physics.discard(start)
+            raise
+        if not keep_start:
+            self.physics.discard(start)
+        return Prediction(result=result, signals=signals, end_state=end, arms=arm_names,
+                          start_time=t0, end_time=t1, collisions=collisions,
+                          start_state=start if keep_start else None)
+
+    def _run(self, run: Callable[[RobotInterface], SkillResult], arm_names: tuple[str, ...],
+             start: int) -> tuple[SkillResult, dict[str, Any], int, float, float,
+                                  tuple[RobotContact, ...]]:
+        """Run from the saved ``start`` (the current state), save the end, restore ``start``."""
         t0 = self.physics.time
         watch = _ContactWatch(self.physics)
         try:
@@ -393,9 +416,39 @@ class BeliefWorld:
             t1 = self.physics.time
         finally:
             self.physics.restore(start)
-            self.physics.discard(start)
-        return Prediction(result=result, signals=signals, end_state=end, arms=arm_names,
-                          start_time=t0, end_time=t1, collisions=watch.collisions())
+        return result, signals, end, t0, t1, watch.collisions()
+
+    def repredict(self, prediction: Prediction,
+                  run: Callable[[RobotInterface], SkillResult]) -> Prediction:
+        """Run the state of ``prediction`` again from its start, with the belief as it is now.
+
+        What the belief has learned since (a mass, a size: the physics'
+        dynamics and shapes, which snapshots do not hold) is in the new run;
+        the bodies' poses and the robot are those of the start (seed 003
+        §3.4: the prediction the robot would have made had it known). The
+        belief is left exactly as it was; the returned prediction is closed
+        (nothing to adopt). Needs ``predict(keep_start=True)``.
+        """
+        if prediction.start_state is None:
+            raise ValueError("repredict: the prediction kept no start state "
+                             "(predict with keep_start=True)")
+        now = self.physics.save()
+        try:
+            self.physics.restore(prediction.start_state)
+            result, signals, end, t0, t1, collisions = self._run(
+                run, prediction.arms, prediction.start_state)
+            self.physics.discard(end)
+        finally:
+            self.physics.restore(now)
+            self.physics.discard(now)
+        return Prediction(result=result, signals=signals, end_state=-1, arms=prediction.arms,
+                          start_time=t0, end_time=t1, open=False, collisions=collisions)
+
+    def release(self, prediction: Prediction) -> None:
+        """Free the start state a prediction kept (no-op when it kept none)."""
+        if prediction.start_state is not None:
+            self.physics.discard(prediction.start_state)
+            prediction.start_state = None
 
     def adopt(self, prediction: Prediction) -> None:
         """Make the predicted end state the belief (the prior before the perception update)."""
@@ -410,9 +463,10 @@ class BeliefWorld:
                 self.physics.remove_object(name)
 
     def discard(self, prediction: Prediction) -> None:
-        """Forget a prediction without adopting it (frees its snapshot)."""
+        """Forget a prediction without adopting it (frees its snapshots)."""
         self._close(prediction, "discard")
         self.physics.discard(prediction.end_state)
+        self.release(prediction)
 
     @staticmethod
     def _close(prediction: Prediction, what: str) -> None:

@@ -33,7 +33,9 @@ from forethought.architecture.taskformat import schema
 from forethought.architecture.taskformat.checks import Machine, check_task_machines
 from forethought.architecture.taskformat.conditions import ConditionParser, child_elements
 from forethought.architecture.taskformat.model import (
+    DEFAULT_SURPRISE_POLICY,
     FORMAT_VERSION,
+    SURPRISE_POLICIES,
     Location,
     State,
     Task,
@@ -208,9 +210,15 @@ class _Builder(Reader):
                        f"{did_you_mean(skill, known)}; known skills: "
                        f"{', '.join(known) or 'none (no skills are registered)'}")
         params, locs = self.params(el, sid, spec)
+        policy = el.get("on_surprise", DEFAULT_SURPRISE_POLICY)
+        if policy not in SURPRISE_POLICIES:
+            self.error(el, f"state '{sid}': on_surprise '{short(policy)}' is not a surprise "
+                       f"policy{did_you_mean(policy, SURPRISE_POLICIES)}; expected one of "
+                       f"{', '.join(SURPRISE_POLICIES)}", True)
+            policy = DEFAULT_SURPRISE_POLICY
         return State(id=sid, kind="action", loc=self.doc.loc(el), skill=skill, params=params,
                      param_locs=locs, transitions=self.transitions(el),
-                     description=self.description(el))
+                     description=self.description(el), on_surprise=policy)
 
     def params(self, el: Any, sid: str,
                spec: SkillSpec | None) -> tuple[dict[str, Any], dict[str, Location]]:

@@ -43,6 +43,14 @@ class Transition:
 
 StateKind = Literal["action", "composite", "final"]
 
+#: What a surprise in an action state makes the executor do (``<state on_surprise="...">``,
+#: docs/surprises.md), from most to least: ``retry`` (the default) re-predicts with the
+#: updated belief and retries a failed state once when the new prediction succeeds;
+#: ``repredict`` re-predicts but takes the task's transition; ``update`` only updates the
+#: belief; ``record`` records the surprise and leaves the belief as predicted.
+SURPRISE_POLICIES: tuple[str, ...] = ("retry", "repredict", "update", "record")
+DEFAULT_SURPRISE_POLICY = "retry"
+
 
 @dataclass(frozen=True)
 class State:
@@ -67,6 +75,8 @@ class State:
     initial: str | None = None  # for composite states
     children: tuple[State, ...] = ()
     description: str = ""
+    #: An action state's surprise policy (one of :data:`SURPRISE_POLICIES`).
+    on_surprise: str = DEFAULT_SURPRISE_POLICY
 
     def transition(self, outcome: str) -> Transition | None:
         for t in self.transitions:
