@@ -60,7 +60,7 @@ EventSink = Callable[..., None]  # sink(event_name, **fields)
 #: The state name of what is perceived before the first state runs.
 START = "(start)"
 #: The surprise policies (``State.on_surprise``) that re-predict a surprising state.
-REPREDICTING = frozenset({"retry", "repredict"})
+REPREDICTING = frozenset({"repredict"})
 #: The belief's fields a belief update learns (a model change worth re-predicting for);
 #: positions and visibility are re-observed, not learned.
 LEARNED_FIELDS = frozenset({"mass", "size", "friction"})

@@ -380,3 +380,47 @@ def test_sync_robot_gives_a_holding_gripper_the_measured_squeeze(belief: BeliefW
     # The fingers press harder (toward 32 N, at the pace the contact allows).
     assert world.read_state().grippers["arm"].effort > 23.5
     assert belief.held_objects() == {"arm": {"cube"}}
+
+
+# --------------------------------------------------------------------------- re-prediction
+
+
+def test_repredict_runs_the_state_again_from_its_start_with_what_was_learned(
+        belief: BeliefWorld) -> None:
+    masses: list[float] = []
+    sweep = sweep_and_push(belief)
+
+    def run(robot: RobotInterface) -> SkillResult:
+        masses.append(belief.physics.object_dynamics("cube")[0])  # what the run sees
+        return sweep(robot)
+
+    prediction = belief.predict(run, ["arm"], keep_start=True)
+    assert prediction.start_state is not None
+    belief.adopt(prediction)  # the belief is at the predicted end now
+    belief.set_mass("cube", 0.5)  # learned from perception (not part of any snapshot)
+    after = fingerprint(belief.physics)
+    again = belief.repredict(prediction, run)
+    assert masses == [0.1, 0.5], "the re-run starts with the learned mass"
+    # From the state's start, not from the end: the same sweep ends at the same joint angle,
+    # and the time ran from the start's.
+    assert again.start_time == prediction.start_time
+    assert again.end_time == pytest.approx(prediction.end_time)
+    assert again.signals["skill:swing"] == prediction.signals["skill:swing"]
+    assert not again.open, "a re-prediction is for comparing, not for adopting"
+    assert fingerprint(belief.physics) == after, "the belief is left as it was"
+    belief.release(prediction)
+    assert prediction.start_state is None
+    with pytest.raises(ValueError, match="keep_start=True"):
+        belief.repredict(prediction, run)
+
+
+def test_a_prediction_keeps_its_start_only_when_asked(belief: BeliefWorld) -> None:
+    held = len(belief.physics._saved)
+    plain = belief.predict(sweep_and_push(belief), ["arm"])
+    assert plain.start_state is None
+    assert len(belief.physics._saved) == held + 1  # its end state only
+    kept = belief.predict(sweep_and_push(belief), ["arm"], keep_start=True)
+    assert len(belief.physics._saved) == held + 3
+    belief.discard(plain)
+    belief.discard(kept)  # frees both of its snapshots
+    assert len(belief.physics._saved) == held

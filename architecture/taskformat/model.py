@@ -44,12 +44,12 @@ class Transition:
 StateKind = Literal["action", "composite", "final"]
 
 #: What a surprise in an action state makes the executor do (``<state on_surprise="...">``,
-#: docs/surprises.md), from most to least: ``retry`` (the default) re-predicts with the
-#: updated belief and retries a failed state once when the new prediction succeeds;
-#: ``repredict`` re-predicts but takes the task's transition; ``update`` only updates the
-#: belief; ``record`` records the surprise and leaves the belief as predicted.
-SURPRISE_POLICIES: tuple[str, ...] = ("retry", "repredict", "update", "record")
-DEFAULT_SURPRISE_POLICY = "retry"
+#: docs/surprises.md): ``repredict`` (the default) updates the belief and, when the update
+#: learned a model quantity, re-predicts the state with it (level-1 surprises it explains
+#: are recorded as explained); ``update`` only updates the belief (before issue 10);
+#: ``record`` records the surprises and leaves the belief as predicted.
+SURPRISE_POLICIES: tuple[str, ...] = ("repredict", "update", "record")
+DEFAULT_SURPRISE_POLICY = "repredict"
 
 
 @dataclass(frozen=True)
