@@ -32,6 +32,7 @@ from forethought.world_model.update import (
     kalman_gain,
     mass_from_load,
     mass_from_wrist_force,
+    mass_std,
     update_belief,
 )
 
@@ -260,7 +261,8 @@ def test_load_surprise_sets_the_mass_of_a_held_resting_object(panda: EmbodimentS
     assert physics.dynamics["cube"][0] == pytest.approx(expected)
     assert belief.object("cube").mass == pytest.approx(expected)
     assert events == [{"object": "cube", "field": "mass", "old": 0.1,
-                       "new": pytest.approx(expected), "reason": "skill:load", "how": "estimated"}]
+                       "new": pytest.approx(expected), "reason": "skill:load", "how": "estimated",
+                       "std": pytest.approx(mass_std([load.tolerance]))}]
 
 
 def test_load_surprise_is_ignored_when_the_skill_failed_or_nothing_is_held(
@@ -326,3 +328,21 @@ def test_update_on_the_physics_belief_moves_bodies_and_sets_dynamics(panda: Embo
         update_belief(belief, {"object_visible:peg": False}, [])
         assert "peg" not in belief.physics.object_names()
         assert belief.physics.observe_objects()["peg"].visible is False
+
+
+def test_mass_std_adds_the_force_differences_spreads_in_quadrature() -> None:
+    # One load compared at a 1.28 N tolerance (k = 4): sigma 0.32 N, 0.0326 kg.
+    assert mass_std([1.28]) == pytest.approx(1.28 / 4.0 / GRAVITY)
+    assert mass_std([3.0, 4.0], k=5.0) == pytest.approx(1.0 / GRAVITY)
+    with pytest.raises(ValueError, match="mass_std"):
+        mass_std([])
+
+
+def test_a_mass_estimate_carries_its_std(panda: EmbodimentSpec) -> None:
+    belief, physics = fake_belief(panda)
+    physics.held["arm"] = {"cube"}
+    physics.touching["cube"] = {"arm.finger"}
+    load = surprise("skill:load", 2.0, 8.0)
+    (event,) = update_belief(belief, {"outcome": "success"}, [load], signals=LOAD)
+    assert event["field"] == "mass" and event["std"] == pytest.approx(mass_std([load.tolerance]))
+    assert set(event) == {"object", "field", "old", "new", "reason", "how", "std"}

@@ -47,7 +47,8 @@ world"; fig. 3.1: level-1 surprises are handled by estimation and adaptation):
   (:meth:`BeliefWorld.add_obstacle`).
 
 Each change is reported as a belief-update event
-``{"object", "field", "old", "new", "reason", "how"}`` (``field`` is
+``{"object", "field", "old", "new", "reason", "how"}``, a mass estimate also with
+``std`` (kg, :func:`mass_std`, when the force differences' tolerances are known) (``field`` is
 ``position``, ``mass`` or ``visible``; ``reason`` the channel that caused it;
 ``how`` one of ``fused``, ``snapped``, ``estimated``, ``removed``, ``added``).
 """
@@ -165,6 +166,21 @@ def mass_from_wrist_force(
         raise ValueError(f"mass_from_wrist_force: expected finite forces of equal shape, got "
                          f"{predicted_fz!r} and {observed_fz!r}")
     return max(believed_mass + float(np.sum(p - o)) / gravity, min_mass)
+
+
+def mass_std(tolerances: Sequence[float], k: float = 4.0, gravity: float = GRAVITY) -> float:
+    """kg: the standard deviation of a mass estimated from force differences.
+
+    Each ``tolerance`` (N) is the comparison's ``k sqrt(sigma_sensor^2 + sigma_floor^2)``
+    for one force difference the estimate sums (a load, or one arm's wrist force): the
+    spread two runs of the same physics and sensors show although nothing differs.
+    Independent, they add in quadrature: ``sqrt(sum(tol^2)) / (k g)``.
+    """
+    t = np.asarray(tolerances, dtype=float)
+    if t.size == 0 or not np.isfinite(t).all() or (t < 0.0).any() or k <= 0.0:
+        raise ValueError(f"mass_std: expected finite tolerances >= 0 and k > 0, got "
+                         f"{tolerances!r}, k={k!r}")
+    return float(np.sqrt(np.sum(t * t))) / (k * gravity)
 
 
 # --------------------------------------------------------------------------- the update
@@ -295,17 +311,24 @@ def _update_masses(
         grip = {lab for a in arms for lab in (f"{a}.finger", f"{a}.robot")}
         hanging = not (belief.contacts(name) - grip)
         fz = [_wrist_fz(ch, by_channel, predicted, observed) for ch in wrist]
+        std: float | None = None
         if load is not None and len(holders) == 1:
             new_mass = mass_from_load(float(load.observed), float(load.expected), old_mass)
             reason = load.channel
+            std = mass_std([load.tolerance])
         elif hanging and all(f is not None for f in fz):
             pairs = [f for f in fz if f is not None]
             new_mass = mass_from_wrist_force(old_mass, [p for p, _ in pairs], [o for _, o in pairs])
             reason = wrist[0] if len(wrist) == 1 else ",".join(wrist)
+            tols = [by_channel[ch].tolerance for ch in wrist if ch in by_channel]
+            std = mass_std(tols) if len(tols) == len(wrist) else None
         else:
             continue
         belief.set_mass(name, new_mass)
-        events.append(_event(name, "mass", old_mass, new_mass, reason, "estimated"))
+        event = _event(name, "mass", old_mass, new_mass, reason, "estimated")
+        if std is not None:
+            event["std"] = std
+        events.append(event)
     return events
 
 
