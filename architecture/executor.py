@@ -66,9 +66,15 @@ REPREDICTING = frozenset({"repredict"})
 LEARNED_FIELDS = frozenset({"mass", "size", "friction"})
 
 
-def learned(updates: list[dict[str, Any]]) -> bool:
-    """Whether belief-update events changed a model quantity (:data:`LEARNED_FIELDS`)."""
-    return any(u.get("field") in LEARNED_FIELDS for u in updates)
+def learned_from(updates: list[dict[str, Any]]) -> set[str]:
+    """The channels belief-update events learned a model quantity from (:data:`LEARNED_FIELDS`).
+
+    Empty when nothing was learned (positions are re-observed, not learned). An
+    estimate from several channels names them joined by commas (the wrist forces of
+    two arms); each is returned.
+    """
+    return {part for u in updates if u.get("field") in LEARNED_FIELDS
+            for part in str(u["reason"]).split(",")}
 
 
 @dataclass
@@ -391,10 +397,11 @@ class Episode:
             explained: list[Surprise] = []
             if pred is not None:
                 try:
-                    if pred.start_state is not None and learned(updates) and any(
-                            s.level == 1 for s in surprises):
+                    reasons = learned_from(updates)
+                    if pred.start_state is not None and reasons and any(
+                            s.level == 1 and s.channel not in reasons for s in surprises):
                         surprises, explained = self._explain(cs, pred, observed, surprises,
-                                                             updates)
+                                                             reasons, updates)
                 finally:
                     self.belief.release(pred)
             for s in surprises:
@@ -414,7 +421,7 @@ class Episode:
         return outcome
 
     def _explain(self, cs: CompiledState, pred: Prediction, observed: Mapping[str, Any],
-                 surprises: list[Surprise], updates: list[dict[str, Any]]
+                 surprises: list[Surprise], reasons: set[str], updates: list[dict[str, Any]]
                  ) -> tuple[list[Surprise], list[Surprise]]:
         """Re-predict ``cs`` with what the belief learned: which surprises does it explain?
 
@@ -424,8 +431,8 @@ class Episode:
         level-1 surprise on a channel the re-prediction now matches is a
         consequence of what was learned, not news: it is recorded as an
         ``explained`` event, not a surprise. The surprises the learning was
-        made from (the updates' ``reason`` channels) stay surprises, as do
-        levels 2 and 3. Returns (surprises, explained).
+        made from (``reasons``, the learning updates' channels) stay surprises,
+        as do levels 2 and 3. Returns (surprises, explained).
         """
         t0 = time.perf_counter()
         with self._skill_code(cs):
@@ -433,7 +440,6 @@ class Episode:
             again = self.belief.repredict(pred, lambda robot: run_skill(skill, robot))
         still = {s.channel for s in compare(cs.path, again.signals, observed, self.tolerances,
                                             beliefs=self.belief, signals=cs.spec.signals)}
-        reasons = {part for u in updates for part in str(u["reason"]).split(",")}
         kept = [s for s in surprises
                 if s.level != 1 or s.channel in still or s.channel in reasons]
         explained = [s for s in surprises if s not in kept]

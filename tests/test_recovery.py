@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from conftest_taskformat import skill_specs
 
-from forethought.architecture.executor import learned
+from forethought.architecture.executor import learned_from
 from forethought.architecture.interfaces.errors import TaskFormatError
 from forethought.architecture.taskformat import parse_task_bytes
 from forethought.architecture.taskformat.model import DEFAULT_SURPRISE_POLICY, SURPRISE_POLICIES
@@ -82,5 +82,7 @@ def test_only_a_learned_model_quantity_calls_for_a_reprediction() -> None:
                 "reason": "object_position:cube", "how": "snapped"}
     mass = {"object": "cube", "field": "mass", "old": 0.1, "new": 0.5,
             "reason": "skill:load", "how": "estimated"}
-    assert not learned([position])
-    assert learned([position, mass])
+    assert learned_from([position]) == set()
+    assert learned_from([position, mass]) == {"skill:load"}
+    both = dict(mass, reason="wrist_force:left,wrist_force:right")
+    assert learned_from([both]) == {"wrist_force:left", "wrist_force:right"}
