@@ -102,6 +102,8 @@ class StateReport:
     surprises: list[Surprise]
     sim_duration: float
     message: str = ""
+    #: Level-1 differences the state's re-prediction explained (not surprises, docs/surprises.md).
+    explained: list[Surprise] = field(default_factory=list)
 
 
 @dataclass
@@ -413,7 +415,7 @@ class Episode:
             outcome = result.outcome
             report = StateReport(cs.path, cs.implementation,
                                  pred.result.outcome if pred else None, outcome, False,
-                                 surprises, result.duration, result.message)
+                                 surprises, result.duration, result.message, explained)
         self.reports.append(report)
         if self.on_state is not None:
             self.on_state(report)

@@ -44,3 +44,5 @@ def test_a_heavy_column_is_one_load_surprise_the_reprediction_explains_the_rest(
         "tolerance"]
     # Every later state was predicted with the learned mass: nothing else surprised.
     assert [r.path for r in result.states if r.surprises] == ["lift"]
+    lift = next(r for r in result.states if r.path == "lift")
+    assert [s.channel for s in lift.explained] == again["explained"]
