@@ -37,7 +37,8 @@ def write_episode(path: Path, wall: float) -> None:
 
 def test_event_names_are_the_executors() -> None:
     assert EVENT_NAMES == ("episode_start", "state_enter", "prediction", "samples", "outcome",
-                           "surprise", "belief_update", "state_exit", "episode_end")
+                           "surprise", "belief_update", "reprediction", "explained",
+                           "state_exit", "episode_end")
 
 
 def test_each_line_is_flushed_and_readable_while_the_writer_is_open(tmp_path: Path) -> None:
