@@ -77,18 +77,15 @@ class ShareGrasp(HapticGrasp):
     * **Half the load, no torque**: the other hand holds the object's other
       side, so its weight is shared and its torque about this grasp point is
       taken by the other hand.
-    * **The vertical yield for its share** (step 2b, :attr:`load_share` 0.5): each hand
-      takes up a quarter of the believed weight (half of its half). The hands hold one
-      long object lying on the table, whose contact with the pads is stiff: 0.1 mm up
-      already lifts it off the table, and before the yield bisected its overshoot
-      (:func:`skills.library.grasp.yield_bisect`) the hands ended carrying a believed
-      0.8 kg box but not a real one five times heavier, whose wrist forces then differed
-      from the prediction by more than their tolerance (6.5 N against 5.4 N), so the
-      yield was off; without it the pads' preload differed as much with the heavier box
-      (5.2-6.3 N against 5.1 N at the grasp in 3 of 5 heavy_object episodes).
+    * **No vertical yield** (step 2b): the hands hold one long object lying on
+      the table, whose contact with the pads is stiff: 0.1 mm up (each hand
+      yielding by itself, or both together) already lifts it off the table,
+      so the hands end carrying a believed 0.8 kg box but not a real one five
+      times heavier, whose wrist forces then differ from the prediction by
+      more than their tolerance (measured on bimanual_carry.xml's box: 6.5 N
+      against 5.4 N; without the yield 4.5 N). The object stays on the table
+      with the pads' preload until ``bimanual_lift`` weighs it.
     """
-
-    load_share = 0.5  # the other hand carries the other half
 
     def __init__(self, params: dict[str, Any], ctx: SkillContext, grasp: Grasp) -> None:
         super().__init__(params, ctx)
@@ -128,6 +125,8 @@ class ShareGrasp(HapticGrasp):
             r_tip[:, 1], np.zeros(3), carry_acceleration=p.carry_acceleration,
             limit=g.max_force, safety=p.safety, floor=min(p.force, g.max_force))
 
+    def _yield_step(self, state: RobotState) -> RobotCommand | None:
+        return None
 
 
 class BimanualGrasp(Skill):
