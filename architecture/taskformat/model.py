@@ -43,6 +43,14 @@ class Transition:
 
 StateKind = Literal["action", "composite", "final"]
 
+#: What a surprise in an action state makes the executor do (``<state on_surprise="...">``,
+#: docs/surprises.md): ``repredict`` (the default) updates the belief and, when the update
+#: learned a model quantity, re-predicts the state with it (level-1 surprises it explains
+#: are recorded as explained); ``update`` only updates the belief (before issue 10);
+#: ``record`` records the surprises and leaves the belief as predicted.
+SURPRISE_POLICIES: tuple[str, ...] = ("repredict", "update", "record")
+DEFAULT_SURPRISE_POLICY = "repredict"
+
 
 @dataclass(frozen=True)
 class State:
@@ -67,6 +75,8 @@ class State:
     initial: str | None = None  # for composite states
     children: tuple[State, ...] = ()
     description: str = ""
+    #: An action state's surprise policy (one of :data:`SURPRISE_POLICIES`).
+    on_surprise: str = DEFAULT_SURPRISE_POLICY
 
     def transition(self, outcome: str) -> Transition | None:
         for t in self.transitions:
