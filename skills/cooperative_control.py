@@ -7,7 +7,7 @@ those above it (:mod:`skills.task_priority`):
 1. **relative pose** (6 rows): hold the hands' relative pose at its value at the
    start (``x_{r,0}`` of eq. 6b), ``ẋ_r = K_r e_r``;
 2. **absolute pose**: follow the reference ``x_a(t)`` of a minimum-jerk path
-   (:class:`PosePath`, seed 000 eq. 4 through :mod:`skills.motion`), deflected
+   (:class:`~skills.pose_path.PosePath`, seed 000 eq. 4), deflected
    around obstacles (:mod:`skills.deflection`, eq. 15-19), with feed-forward:
    ``ẋ_a = ẋ_ref + K_a e_a``;
 3. **object tilt** (2 rows, set-based): the object's up axis stays within a cone
@@ -41,76 +41,29 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
-from forethought.skills.deflection import Deflector
+from forethought.skills.deflection import Deflector, Vec
 from forethought.skills.dual_task import (
     CooperativeState,
     DualArm,
     tilt_basis,
 )
-from forethought.skills.motion import cartesian_minimum_jerk, minimum_jerk_shape
+from forethought.skills.pose_path import PosePath, Reference
 from forethought.skills.task_priority import (
     Damping,
     TaskPriority,
     scale_to_limits,
 )
 
+# PosePath and Reference live in skills.pose_path; imported from here too (the skills' way).
+__all__ = ["AbsoluteRows", "CooperativeController", "CooperativeSettings", "PosePath",
+           "Reference", "relative_drift"]
+
 AbsoluteRows = Literal["pose", "position_yaw", "position"]
-
-
-class Reference(NamedTuple):
-    """Absolute-pose reference at one instant: ``p`` (3,) m, ``r`` (3, 3), ``v`` (3,) m/s and
-    ``w`` (3,) rad/s in world axes (what :meth:`PosePath.sample` returns)."""
-
-    p: np.ndarray
-    r: np.ndarray
-    v: np.ndarray
-    w: np.ndarray
-
-
-@dataclass(frozen=True)
-class PosePath:
-    """A pose moving on a minimum-jerk path (seed 000 eq. 4, via :mod:`skills.motion`).
-
-    The position follows a straight line; the rotation turns about one fixed axis,
-    ``R(t) = R_0 exp(s(τ) log(R_0ᵀ R_1))``, with the same profile ``s``.
-
-    Attributes
-    ----------
-    p0, p1 : (3,) ndarray, m
-    r0, r1 : (3, 3) ndarray
-    duration : float, s
-    """
-
-    p0: np.ndarray
-    r0: np.ndarray
-    p1: np.ndarray
-    r1: np.ndarray
-    duration: float
-    _w: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        if not self.duration > 0.0:
-            raise ValueError(f"PosePath.duration: expected > 0 s, got {self.duration}")
-        for name, shape in (("p0", (3,)), ("p1", (3,)), ("r0", (3, 3)), ("r1", (3, 3))):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != shape:
-                raise ValueError(f"PosePath.{name}: expected shape {shape}, got {value.shape}")
-            object.__setattr__(self, name, value)
-        object.__setattr__(self, "_w", np.asarray(pin.log3(self.r0.T @ self.r1)))
-
-    def sample(self, t: float) -> Reference:
-        """Pose and twist at time ``t`` s (clamped to the path), world axes."""
-        p, v = cartesian_minimum_jerk(self.p0, self.p1, self.duration, t)
-        tau = min(max(t / self.duration, 0.0), 1.0)
-        s, ds, _ = minimum_jerk_shape(tau)
-        r = self.r0 @ np.asarray(pin.exp3(float(s) * self._w))
-        # R(t) = R0 exp(s w): the world angular velocity is R0 w ds/dt (w is its own axis).
-        return Reference(p, r, v, self.r0 @ self._w * (float(ds) / self.duration))
 
 
 @dataclass(frozen=True)
@@ -230,30 +183,32 @@ class CooperativeController:
         # filled per step.
         ang = {"pose": np.eye(3), "position_yaw": s.world_up[None, :],
                "position": np.zeros((0, 3))}[s.absolute_rows]
-        self._angular = np.vstack((ang, np.zeros((2, 3))))
+        # The angular rows as floats, the two tilt rows appended per step.
+        self._angular_rows: list[tuple[float, ...]] = [tuple(r) for r in ang.tolist()]
         self._n_abs = 3 + ang.shape[0]
         # All task velocities as one product: xdot = gains . z with the errors and the
-        # feed-forward z = (R_2 (p_r0 - p_r), R_2 log(R_r0 R_r^T), p_n - p_a, log(R_ref R_a^T),
-        # y, v_n, w_ref) (20,): K_r e_r (6, world axes), v_n + K_a e_p (3),
-        # K (w_ref + K_a e_w) (k), -K_t y (2).
+        # feed-forward z = (R_2 (p_r0 - p_r), R_2 log(R_r0 R_r^T), log(R_ref R_a^T), w_ref,
+        # p_n - p_a, y, v_n) (20,; the last 8 built from floats): K_r e_r (6, world axes),
+        # v_n + K_a e_p (3), K (w_ref + K_a e_w) (k), -K_t y (2).
         k = ang.shape[0]
         gains = np.zeros((8 + self._n_abs, 20))
         gains[0:6, 0:6] = s.relative_gain * np.eye(6)
-        gains[6:9, 6:9] = s.absolute_gain * np.eye(3)
-        gains[6:9, 14:17] = np.eye(3)
-        gains[9:9 + k, 9:12] = s.absolute_gain * ang
-        gains[9:9 + k, 17:20] = ang
-        gains[9 + k:, 12:14] = -s.tilt_gain * np.eye(2)
+        gains[6:9, 12:15] = s.absolute_gain * np.eye(3)
+        gains[6:9, 17:20] = np.eye(3)
+        gains[9:9 + k, 6:9] = s.absolute_gain * ang
+        gains[9:9 + k, 9:12] = ang
+        gains[9 + k:, 15:17] = -s.tilt_gain * np.eye(2)
         self._gains = gains
         self._relative: tuple[np.ndarray, np.ndarray] | None = None
         self._tilt_basis = tilt_basis(s.world_up)
         self._tilt_floats = (*self._tilt_basis.tolist(), s.world_up.tolist())
         self._tilt_on_sq = float(np.sin(s.tilt_on)) ** 2
         self._cos_on, self._cos_off = math.cos(s.tilt_on), math.cos(s.tilt_off)
-        self._rate = np.full(dual.n, s.joint_limit_rate)
+        self._bands = tuple(zip(self._lo.tolist(), self._hi.tolist(), strict=True))
         self._eye = np.eye(dual.n)
-        self._nominal_prev = np.zeros(3)
-        self._goal_prev = np.zeros(3)
+        self._nominal_prev: Vec = (0.0, 0.0, 0.0)
+        self._goal_prev: Vec = (0.0, 0.0, 0.0)
+        self._dt = 0.0  # the last period checked (_check_period)
         self.tilt_active = False
         self.limit_joints = 0
         self.resolved = False
@@ -270,8 +225,8 @@ class CooperativeController:
         state = self.dual.state(np.asarray(q, dtype=float))
         self._relative = (state.p_r.copy(), state.r_r.copy())
         p0 = state.p_a if p_start is None else np.asarray(p_start, dtype=float)
-        self._nominal_prev = p0.copy()
-        self._goal_prev = p0.copy()
+        x, y, z = p0.tolist()
+        self._nominal_prev = self._goal_prev = (x, y, z)
         self.tilt_active = False
         if self.deflector is not None:
             self.deflector.reset(p0)
@@ -287,10 +242,9 @@ class CooperativeController:
             raise RuntimeError("CooperativeController.shift_relative: call start(q) first")
         self._relative = (self._relative[0] + np.asarray(dp, dtype=float), self._relative[1])
 
-    def _within_reach(self, st: CooperativeState, p_n: np.ndarray, goal: np.ndarray
-                      ) -> np.ndarray:
-        """The deflected ``goal`` (3,) m, moved back into the arms' reach (seed 004 has no
-        such bound; without it a deflection along the hands' axis stretches one arm out
+    def _within_reach(self, st: CooperativeState, p_n: Vec, goal: Vec) -> Vec:
+        """The deflected ``goal`` (3 floats, m), moved back into the arms' reach (seed 004 has
+        no such bound; without it a deflection along the hands' axis stretches one arm out
         and folds the other, and the object tilts once the stretched arm has no
         freedom left for the tilt level).
 
@@ -302,10 +256,9 @@ class CooperativeController:
         already, that shell is widened to ``p_n``: the bound never moves the nominal.
         The goal is projected onto the shells' intersection by alternating radial
         projections; ``reach_scale`` is the deflection kept, ``|x − p_n| / |goal − p_n|``.
+        In floats: a handful of 3-vectors, where numpy's calls would cost more.
         """
-        x = goal.tolist()
-        pn = p_n.tolist()
-        if x == pn:
+        if goal == p_n:
             self.reach_scale = 1.0
             return goal
         pa = st.p_a.tolist()
@@ -317,9 +270,10 @@ class CooperativeController:
             shoulder, wrist, near, far = chain
             s = self._shoulders[i] or self.dual.joint_position(i, shoulder)
             w = self.dual.joint_position(i, wrist)
-            c = [s[0] - w[0] + pa[0], s[1] - w[1] + pa[1], s[2] - w[2] + pa[2]]
-            dn = math.dist(pn, c)
+            c = (s[0] - w[0] + pa[0], s[1] - w[1] + pa[1], s[2] - w[2] + pa[2])
+            dn = math.dist(p_n, c)
             shells.append((c, min(near + margin, dn), max(far - margin, dn)))
+        x = goal
         moved = False
         for _ in range(8):  # alternating radial projections onto the shells
             again = False
@@ -327,16 +281,16 @@ class CooperativeController:
                 r = math.dist(x, c)
                 if r > outer or r < inner:
                     f = (outer if r > outer else inner) / r
-                    x = [c[0] + (x[0] - c[0]) * f, c[1] + (x[1] - c[1]) * f,
-                         c[2] + (x[2] - c[2]) * f]
+                    x = (c[0] + (x[0] - c[0]) * f, c[1] + (x[1] - c[1]) * f,
+                         c[2] + (x[2] - c[2]) * f)
                     again = moved = True
             if not again:
                 break
         if not moved:
             self.reach_scale = 1.0
             return goal
-        self.reach_scale = math.dist(x, pn) / math.dist(goal.tolist(), pn)
-        return np.array(x)
+        self.reach_scale = math.dist(x, p_n) / math.dist(goal, p_n)
+        return x
 
     def _check_period(self, dt: float) -> None:
         top = self._top_gain
@@ -357,34 +311,40 @@ class CooperativeController:
         """
         if self._relative is None:
             raise RuntimeError("CooperativeController.step: call start(q) first")
-        self._check_period(dt)
+        if dt != self._dt:  # checked once per period value, not every step
+            self._check_period(dt)
+            self._dt = dt
         s = self.settings
         q = np.asarray(q, dtype=float)
         st = self.dual.state(q)
         self.last_state = st
-        # 2. absolute pose along the (deflected) reference.
-        p_n, v_n = ref.p, ref.v
+        # 2. absolute pose along the (deflected) reference. In Python floats: on 3-vectors a
+        # handful of products costs less than the numpy calls would.
+        ax, ay, az = st.p_a.tolist()
+        nx, ny, nz = ref.p.tolist()
         if self.deflector is not None:
-            goal = self._within_reach(st, p_n, self.deflector.goal(st.p_a, p_n,
-                                                                   self._nominal_prev, dt))
-            self._nominal_prev = p_n
-            v_n = (goal - self._goal_prev) / dt
+            nominal = (nx, ny, nz)
+            goal = self._within_reach(st, nominal, self.deflector.goal_f(
+                (ax, ay, az), nominal, self._nominal_prev, dt))
+            self._nominal_prev = nominal
+            gx, gy, gz = self._goal_prev
             self._goal_prev = goal
-            p_n = goal
+            nx, ny, nz = goal
+            vx, vy, vz = (nx - gx) / dt, (ny - gy) / dt, (nz - gz) / dt
+        else:
+            vx, vy, vz = ref.v.tolist()
         # 3. tilt of the object's up axis: a set (cone) with hysteresis (angle > tilt_on,
         # as cos(angle) < cos(tilt_on)). Its rows -E [l_z]x J_w (tilt_jacobian) are the
         # last two angular rows of the stack.
-        # In Python floats: a handful of products on 3-vectors cost less than the numpy calls.
         lx, ly, lz = st.r_a.dot(s.object_axis).tolist()
         (a1, a2, a3), (b1, b2, b3), (u1, u2, u3) = self._tilt_floats
-        y = np.array((a1 * lx + a2 * ly + a3 * lz, b1 * lx + b2 * ly + b3 * lz))
+        y1, y2 = a1 * lx + a2 * ly + a3 * lz, b1 * lx + b2 * ly + b3 * lz
         cos_tilt = u1 * lx + u2 * ly + u3 * lz
         self.tilt_active = cos_tilt < (self._cos_off if self.tilt_active else self._cos_on)
-        angular = self._angular
         # rows -e_i^T [l_z]x = (l_z x e_i)^T
-        angular[-2:] = ((ly * a3 - lz * a2, lz * a1 - lx * a3, lx * a2 - ly * a1),
-                        (ly * b3 - lz * b2, lz * b1 - lx * b3, lx * b2 - ly * b1))
-        jac = self.dual.task_rows(st, angular)
+        jac = self.dual.task_rows(st, [*self._angular_rows,
+                                       (ly * a3 - lz * a2, lz * a1 - lx * a3, lx * a2 - ly * a1),
+                                       (ly * b3 - lz * b2, lz * b1 - lx * b3, lx * b2 - ly * b1)])
         # Task velocities (see __init__): 1. the relative pose held at its start (seed 004
         # eq. 6b); 2. the absolute pose's feed-forward and error; 3. the tilt.
         # Level 1's rows are in world axes (task_rows), so is its error: R_2 (p_r0 - p_r) =
@@ -392,23 +352,27 @@ class CooperativeController:
         p_r0, r_r0 = self._relative
         r2 = st.r2
         xdot = self._gains.dot(np.concatenate((
-            r2.dot(p_r0) - (st.p1 - st.p2), pin.log3(r2.dot(r_r0).dot(st.r1.T)), p_n - st.p_a,
-            pin.log3(ref.r.dot(st.r_a.T)), y, v_n, ref.w)))
+            r2.dot(p_r0) - st.d, pin.log3(r2.dot(r_r0).dot(st.r1.T)),
+            pin.log3(ref.r.dot(st.r_a.T)), ref.w,
+            (nx - ax, ny - ay, nz - az, y1, y2, vx, vy, vz))))
         top = 6 + self._n_abs  # rows of levels 1 and 2
         # 4. joint limits: rows only for joints in the band near a limit
-        # (skills.task_priority.joint_limit_task), their speed bounded.
-        outside = None
+        # (skills.task_priority.joint_limit_task), their speed bounded. In floats: a loop over
+        # the joints costs less than the half-dozen numpy calls of the masks.
         limits: tuple[np.ndarray, np.ndarray] | None = None
+        ql: list[float] = q.tolist()
         if s.joint_limits:
-            border = np.minimum(np.maximum(q, self._lo), self._hi)
-            outside = border != q
-            if np.count_nonzero(outside):
-                rate = (border - q)[outside]
-                rate *= s.joint_limit_gain
-                bound = self._rate[:rate.shape[0]]
-                np.minimum(rate, bound, out=rate)
-                np.maximum(rate, -bound, out=rate)
-                limits = (self._eye.compress(outside, axis=0), rate)
+            outside = [i for i, (x, (lo, hi)) in enumerate(zip(ql, self._bands, strict=True))
+                       if x < lo or x > hi]
+            if outside:
+                gain, bound = s.joint_limit_gain, s.joint_limit_rate
+                rate = []
+                for i in outside:
+                    x = ql[i]
+                    lo, hi = self._bands[i]
+                    r = gain * ((lo if x < lo else hi) - x)
+                    rate.append(-bound if r < -bound else (bound if r > bound else r))
+                limits = (self._eye[outside], np.array(rate))
         qdot = self._solve(jac, xdot, top, limits)
         # Set-based activation (seed 004 §II-B, conditions (b), (c)): a set task that is
         # inactive but would leave its set during this step enters the hierarchy, and the
@@ -416,20 +380,19 @@ class CooperativeController:
         # cross into its limit band is held where it is.
         again = False
         if not self.tilt_active:
-            y_next = jac[top:].dot(qdot)
-            y_next *= dt
-            y_next += y
-            if float(y_next.dot(y_next)) > self._tilt_on_sq:
+            z1, z2 = jac[top:].dot(qdot).tolist()
+            z1, z2 = y1 + z1 * dt, y2 + z2 * dt
+            if z1 * z1 + z2 * z2 > self._tilt_on_sq:
                 self.tilt_active = again = True
-        if outside is not None:
-            q_next = qdot * dt
-            q_next += q
-            crossing = (q_next < self._lo) | (q_next > self._hi)
-            crossing = crossing > outside  # only joints inside the band before the step
-            if np.count_nonzero(crossing):
+        if s.joint_limits:
+            # joints inside the band before the step that would leave it
+            crossing = [i for i, (x, v, (lo, hi)) in enumerate(zip(ql, qdot.tolist(),
+                                                                    self._bands, strict=True))
+                        if lo <= x <= hi and not lo <= x + v * dt <= hi]
+            if crossing:
                 again = True
-                rows = self._eye.compress(crossing, axis=0)
-                hold = np.zeros(rows.shape[0])
+                rows = self._eye[crossing]
+                hold = np.zeros(len(crossing))
                 limits = ((rows, hold) if limits is None else
                           (np.concatenate((limits[0], rows)), np.concatenate((limits[1], hold))))
         if again:

@@ -47,20 +47,33 @@ Where the equations as printed leave something open, the choices here:
 
 The functions are pure; :class:`Deflector` keeps the one piece of state (the
 last direction) and the rate-limited goal of eq. 19.
+
+Speed. :meth:`Deflector.goal` runs once per control period inside the
+cooperative controller's step. Its arithmetic is on 3-vectors, where a numpy
+call (about 1 us here) costs twenty times the multiplication it does, so the
+geometry is written once, in plain floats (the ``_..._f`` functions: closest
+point, distance, direction, goal), and the array functions below are thin
+wrappers of those; the deflector turns each obstacle into floats once, when it
+first sees it.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from forethought.skills.collision import Obstacle, signed_distance
+from forethought.skills.pose_path import minimum_jerk_scalar
 
 #: A direction whose component along ``fallback`` is below minus this (of its unit
 #: length) points against it and is turned round (when no previous direction decides).
 AGAINST_FALLBACK = 0.1
+
+Vec = tuple[float, float, float]
+_ZERO: Vec = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -79,49 +92,98 @@ class Sphere:
         object.__setattr__(self, "center", c)
 
 
+class _Shape:
+    """An obstacle in plain floats: kind, centre (m), rotation rows, half sizes (m)."""
+
+    __slots__ = ("center", "half", "kind", "rot", "source")
+
+    def __init__(self, ob: Sphere | Obstacle) -> None:
+        self.source = ob
+        x, y, z = np.asarray(ob.center, dtype=float).tolist()
+        self.center: Vec = (x, y, z)
+        if isinstance(ob, Sphere):
+            self.kind = "ball"  # distances from the centre (module docstring)
+            self.half: Vec = (float(ob.radius),) * 3
+            self.rot: tuple[Vec, Vec, Vec] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        else:
+            self.kind = ob.kind
+            hx, hy, hz = np.asarray(ob.half, dtype=float).tolist()
+            self.half = (hx, hy, hz)
+            (a, b, c), (d, e, f), (g, h, i) = np.asarray(ob.rotation, dtype=float).tolist()
+            self.rot = ((a, b, c), (d, e, f), (g, h, i))
+
+
+def _closest_f(x: Vec, sh: _Shape) -> tuple[Vec, bool]:
+    """:func:`closest_point` in floats, for a shape of kind box, cylinder or sphere."""
+    cx, cy, cz = sh.center
+    dx, dy, dz = x[0] - cx, x[1] - cy, x[2] - cz
+    (a, b, c), (d, e, f), (g, h, i) = sh.rot
+    # local = R^T (x - c)
+    lx, ly, lz = a * dx + d * dy + g * dz, b * dx + e * dy + h * dz, c * dx + f * dy + i * dz
+    hx, hy, hz = sh.half
+    if sh.kind == "box":
+        qx, qy, qz = (min(max(lx, -hx), hx), min(max(ly, -hy), hy), min(max(lz, -hz), hz))
+        if qx == lx and qy == ly and qz == lz:
+            return x, True
+    elif sh.kind == "cylinder":  # axis along local z
+        rho = math.hypot(lx, ly)
+        qz = min(max(lz, -hz), hz)
+        if rho <= hx and qz == lz:
+            return x, True
+        k = min(1.0, hx / rho) if rho > 0.0 else 0.0
+        qx, qy = lx * k, ly * k
+    else:  # sphere
+        r = math.sqrt(lx * lx + ly * ly + lz * lz)
+        if r <= hx:
+            return x, True
+        k = hx / r
+        qx, qy, qz = lx * k, ly * k, lz * k
+    return ((cx + a * qx + b * qy + c * qz, cy + d * qx + e * qy + f * qz,
+             cz + g * qx + h * qy + i * qz), False)
+
+
+def _distance_f(x: Vec, sh: _Shape) -> tuple[float, Vec]:
+    """:func:`obstacle_distance` in floats."""
+    cx, cy, cz = sh.center
+    if sh.kind == "ball":
+        vx, vy, vz = x[0] - cx, x[1] - cy, x[2] - cz
+        r = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if r < 1e-12:
+            return 0.0, _ZERO
+        return max(r - sh.half[0], 0.0), (vx / r, vy / r, vz / r)
+    (ox, oy, oz), inside = _closest_f(x, sh)
+    if inside:
+        vx, vy, vz = x[0] - cx, x[1] - cy, x[2] - cz
+    else:
+        vx, vy, vz = x[0] - ox, x[1] - oy, x[2] - oz
+    n = math.sqrt(vx * vx + vy * vy + vz * vz)
+    return (0.0 if inside else n), ((vx / n, vy / n, vz / n) if n > 1e-12 else _ZERO)
+
+
+def _vec(x: np.ndarray | Sequence[float]) -> Vec:
+    a, b, c = np.asarray(x, dtype=float).tolist()
+    return (a, b, c)
+
+
 def sphere_distance(x: np.ndarray, sphere: Sphere) -> tuple[float, np.ndarray]:
     """Distance (m, >= 0; 0 inside) of point ``x`` (3,) from the sphere's surface, and the
     unit direction (3,) from the centre to ``x`` (``x − o_x`` of eq. 15, normalised)."""
-    v = x - sphere.center
-    r = float(np.sqrt(v @ v))
-    if r < 1e-12:
-        return 0.0, np.zeros(3)
-    return max(r - sphere.radius, 0.0), v / r
+    d, away = _distance_f(_vec(x), _Shape(sphere))
+    return d, np.array(away)
 
 
 def closest_point(x: np.ndarray, ob: Obstacle) -> tuple[np.ndarray, bool]:
     """The point ``o_x`` (3,) m of obstacle ``ob``'s surface closest to ``x`` (3,) m, and
     whether ``x`` is inside (then ``o_x`` is ``x`` itself)."""
-    local = ob.rotation.T @ (np.asarray(x, dtype=float) - ob.center)
-    if ob.kind == "sphere":
-        r = float(np.linalg.norm(local))
-        if r <= ob.half[0]:
-            return np.asarray(x, dtype=float).copy(), True
-        q = local * (ob.half[0] / r)
-    elif ob.kind == "box":
-        q = np.clip(local, -ob.half, ob.half)
-        if np.array_equal(q, local):
-            return np.asarray(x, dtype=float).copy(), True
-    else:  # cylinder, axis along local z
-        rho = float(np.hypot(local[0], local[1]))
-        z = min(max(float(local[2]), -ob.half[2]), ob.half[2])
-        if rho <= ob.half[0] and z == local[2]:
-            return np.asarray(x, dtype=float).copy(), True
-        k = min(1.0, ob.half[0] / rho) if rho > 0.0 else 0.0
-        q = np.array([local[0] * k, local[1] * k, z])
-    return ob.center + ob.rotation @ q, False
+    o, inside = _closest_f(_vec(x), _Shape(ob))
+    return np.array(o), inside
 
 
 def obstacle_distance(x: np.ndarray, ob: Sphere | Obstacle) -> tuple[float, np.ndarray]:
     """Distance (m, >= 0; 0 inside) of ``x`` (3,) from ``ob``'s surface, and the unit
     direction (3,) of ``x − o_x`` (from the centre for a :class:`Sphere`, or when inside)."""
-    if isinstance(ob, Sphere):
-        return sphere_distance(x, ob)
-    o, inside = closest_point(x, ob)
-    v = (x - ob.center) if inside else (x - o)
-    n = float(np.sqrt(v @ v))
-    d = 0.0 if inside else n
-    return d, (v / n if n > 1e-12 else np.zeros(3))
+    d, away = _distance_f(_vec(x), _Shape(ob))
+    return d, np.array(away)
 
 
 def blend_factor(d_obs: float, d_min: float, d_max: float) -> float:
@@ -130,9 +192,40 @@ def blend_factor(d_obs: float, d_min: float, d_max: float) -> float:
 
 
 def quintic(s: float) -> float:
-    """``χ`` of seed 004 eq. 18: ``10 s³ − 15 s⁴ + 6 s⁵`` on [0, 1] (0 below, 1 above)."""
-    s = min(max(s, 0.0), 1.0)
-    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+    """``χ`` of seed 004 eq. 18: ``10 s³ − 15 s⁴ + 6 s⁵`` on [0, 1] (0 below, 1 above).
+
+    The same quintic as the minimum-jerk profile (seed 000 eq. 4,
+    :func:`skills.pose_path.minimum_jerk_scalar`)."""
+    return minimum_jerk_scalar(s)[0]
+
+
+def _direction_f(away: Vec, step: Vec, previous: Vec | None, fallback: Vec) -> Vec:
+    """:func:`deflection_direction` in floats."""
+    ax, ay, az = away
+    sx, sy, sz = step
+    cx, cy, cz = ay * sz - az * sy, az * sx - ax * sz, ax * sy - ay * sx
+    norm = math.sqrt(cx * cx + cy * cy + cz * cz)
+    s2 = sx * sx + sy * sy + sz * sz
+    scale = math.sqrt((ax * ax + ay * ay + az * az) * s2)
+    fx, fy, fz = fallback
+    if scale > 0.0 and norm > 1e-3 * scale:
+        cx, cy, cz = cx / norm, cy / norm, cz / norm
+        # Either sign adds the same distance: continue the previous side, else not
+        # against the fallback (over an obstacle beside the path, not into the table).
+        if previous is not None:
+            px, py, pz = previous
+            flip = cx * px + cy * py + cz * pz < 0.0
+        else:
+            fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+            flip = fn > 0.0 and cx * fx + cy * fy + cz * fz < -AGAINST_FALLBACK * fn
+        return (-cx, -cy, -cz) if flip else (cx, cy, cz)
+    if previous is not None:
+        return previous
+    if s2 > 0.0:
+        k = (fx * sx + fy * sy + fz * sz) / s2
+        fx, fy, fz = fx - k * sx, fy - k * sy, fz - k * sz
+    fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+    return (fx / fn, fy / fn, fz / fn) if fn > 1e-9 else _ZERO
 
 
 def deflection_direction(
@@ -145,25 +238,8 @@ def deflection_direction(
     ``previous`` direction is kept; without one, ``fallback``'s component
     perpendicular to ``step`` (zeros when that is degenerate too, or nothing moves).
     """
-    ax, ay, az = away.tolist()
-    sx, sy, sz = step.tolist()
-    c = np.array([ay * sz - az * sy, az * sx - ax * sz, ax * sy - ay * sx])
-    norm = float(np.sqrt(c @ c))
-    scale = float(np.sqrt((away @ away) * (step @ step)))
-    if scale > 0.0 and norm > 1e-3 * scale:
-        c /= norm
-        # Either sign adds the same distance: continue the previous side, else not
-        # against the fallback (over an obstacle beside the path, not into the table).
-        if previous is not None:
-            return -c if float(c @ previous) < 0.0 else c
-        fn = float(np.sqrt(fallback @ fallback))
-        return -c if fn > 0.0 and float(c @ fallback) < -AGAINST_FALLBACK * fn else c
-    if previous is not None:
-        return previous
-    s2 = float(step @ step)
-    f = fallback - (fallback @ step) / s2 * step if s2 > 0.0 else fallback
-    fn = float(np.sqrt(f @ f))
-    return f / fn if fn > 1e-9 else np.zeros(3)
+    return np.array(_direction_f(_vec(away), _vec(step),
+                                 None if previous is None else _vec(previous), _vec(fallback)))
 
 
 def obstacle_deflection(
@@ -181,13 +257,19 @@ def blended_deflection(
     return beta * task + (1.0 - beta) * obstacle
 
 
+def _toward_f(p_i: Vec, p_d: Vec, max_step: float) -> Vec:
+    """:func:`rate_limited_goal` in floats."""
+    gx, gy, gz = p_d[0] - p_i[0], p_d[1] - p_i[1], p_d[2] - p_i[2]
+    dist = math.sqrt(gx * gx + gy * gy + gz * gz)
+    if dist <= max_step:
+        return p_d
+    k = max_step / dist
+    return (p_i[0] + gx * k, p_i[1] + gy * k, p_i[2] + gz * k)
+
+
 def rate_limited_goal(p_i: np.ndarray, p_d: np.ndarray, max_step: float) -> np.ndarray:
     """Seed 004 eq. 19: ``p_i`` (3,) moved toward ``p_d`` (3,) by at most ``max_step`` m."""
-    gap = p_d - p_i
-    dist = float(np.sqrt(gap @ gap))
-    if dist <= max_step:
-        return p_d.copy()
-    return p_i + gap * (max_step / dist)
+    return np.array(_toward_f(_vec(p_i), _vec(p_d), max_step))
 
 
 @dataclass
@@ -225,8 +307,10 @@ class Deflector:
         if self.amplitude is None:
             self.amplitude = self.d_max
         self.fallback = np.asarray(self.fallback, dtype=float)
-        self._direction: np.ndarray | None = None
-        self._goal: np.ndarray | None = None
+        self._fallback = _vec(self.fallback)
+        self._direction: Vec | None = None
+        self._goal: Vec | None = None
+        self._shapes: list[_Shape] = []  # self.obstacles in floats (_shapes_now)
         self.d_obs = float("inf")
 
     def add(self, obstacle: Sphere | Obstacle) -> None:
@@ -235,8 +319,44 @@ class Deflector:
 
     def reset(self, p: np.ndarray) -> None:
         """Start at position ``p`` (3,) m: the goal is ``p``, no direction remembered."""
-        self._goal = np.asarray(p, dtype=float).copy()
+        self._goal = _vec(p)
         self._direction = None
+
+    def _shapes_now(self) -> list[_Shape]:
+        """The obstacles in floats, converted once each (``obstacles`` is a public list)."""
+        shapes, obs = self._shapes, self.obstacles
+        if len(shapes) != len(obs) or any(sh.source is not ob
+                                          for sh, ob in zip(shapes, obs, strict=True)):
+            shapes[:] = [sh if sh.source is ob else _Shape(ob)
+                         for sh, ob in zip(shapes, obs, strict=False)]
+            shapes.extend(_Shape(ob) for ob in obs[len(shapes):])
+        return shapes
+
+    def deflection_f(self, p: Vec, p_n: Vec, p_n_prev: Vec) -> Vec:
+        """:meth:`deflection` on 3-tuples of floats (m)."""
+        best = float("inf")
+        away = _ZERO
+        for sh in self._shapes_now():
+            d_n, a_n = _distance_f(p_n, sh)
+            d_p, _ = _distance_f(p, sh)
+            d = d_n if d_n < d_p else d_p
+            if d < best:
+                best, away = d, a_n
+        self.d_obs = best
+        if best >= self.d_max:
+            self._direction = None
+            return _ZERO
+        step = (p_n[0] - p_n_prev[0], p_n[1] - p_n_prev[1], p_n[2] - p_n_prev[2])
+        if step == _ZERO:  # the path stands still: nothing to deflect (module docstring)
+            return _ZERO
+        direction = _direction_f(away, step, self._direction, self._fallback)
+        if direction != _ZERO:
+            self._direction = direction
+        assert self.amplitude is not None
+        # eq. 16-18 with the task deflection d_t = 0: d = (1 - beta) chi amplitude direction
+        k = ((1.0 - blend_factor(best, self.d_min, self.d_max))
+             * quintic(1.0 - best / self.d_max) * self.amplitude)
+        return (direction[0] * k, direction[1] * k, direction[2] * k)
 
     def deflection(self, p: np.ndarray, p_n: np.ndarray, p_n_prev: np.ndarray) -> np.ndarray:
         """Deflection ``d`` (3,) m of eq. 15-18 for actual ``p``, nominal ``p_n`` and its last one.
@@ -244,42 +364,27 @@ class Deflector:
         The nearest obstacle (eq. 15 over all of them) decides; ``self.d_obs`` keeps
         its distance. Zero when nothing is within ``d_max``.
         """
-        best = float("inf")
-        away = np.zeros(3)
-        for ob in self.obstacles:
-            d_n, a_n = obstacle_distance(p_n, ob)
-            d_p, _ = obstacle_distance(p, ob)
-            d = min(d_n, d_p)
-            if d < best:
-                best, away = d, a_n
-        self.d_obs = best
-        if best >= self.d_max:
-            self._direction = None
-            return np.zeros(3)
-        step = p_n - p_n_prev
-        if not step.any():  # the path stands still: nothing to deflect (module docstring)
-            return np.zeros(3)
-        direction = deflection_direction(away, step, self._direction, self.fallback)
-        if direction.any():
-            self._direction = direction
-        assert self.amplitude is not None
-        obstacle = obstacle_deflection(best, direction, self.d_max, self.amplitude)
-        return blended_deflection(np.zeros(3), obstacle, best, self.d_min, self.d_max)
+        return np.array(self.deflection_f(_vec(p), _vec(p_n), _vec(p_n_prev)))
 
     @property
     def current_goal(self) -> np.ndarray | None:
         """The instantaneous goal ``p_i`` (3,) m of the last :meth:`goal` (None before)."""
+        return None if self._goal is None else np.array(self._goal)
+
+    def goal_f(self, p: Vec, p_n: Vec, p_n_prev: Vec, dt: float) -> Vec:
+        """:meth:`goal` on 3-tuples of floats (m): the controller's per-period call."""
+        if self._goal is None:
+            self._goal = p_n_prev
+            self._direction = None
+        dx, dy, dz = self.deflection_f(p, p_n, p_n_prev)
+        self._goal = _toward_f(self._goal, (p_n[0] + dx, p_n[1] + dy, p_n[2] + dz),
+                               self.max_speed * dt)
         return self._goal
 
     def goal(self, p: np.ndarray, p_n: np.ndarray, p_n_prev: np.ndarray,
              dt: float) -> np.ndarray:
         """The instantaneous goal ``p_i`` (3,) m after one period ``dt`` s (eq. 19)."""
-        if self._goal is None:
-            self.reset(p_n_prev)
-        assert self._goal is not None
-        p_d = p_n + self.deflection(p, p_n, p_n_prev)
-        self._goal = rate_limited_goal(self._goal, p_d, self.max_speed * dt)
-        return self._goal
+        return np.array(self.goal_f(_vec(p), _vec(p_n), _vec(p_n_prev), dt))
 
 
 def min_clearance(points: np.ndarray, obstacles: Sequence[Sphere | Obstacle]) -> float:

@@ -47,6 +47,7 @@ Joint vectors are ``q = [q_1; q_2]`` with each arm's joints ordered as its
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -166,21 +167,40 @@ def relative_jacobian(
     return out
 
 
+def half_rotation_axis(phi: Sequence[float], r2: np.ndarray) -> tuple[float, float, float]:
+    """The vector ``a = R_2 u``, ``u = tan(|φ|/4) φ/|φ|``, of :func:`absolute_rotation_map` (3
+    floats) for the relative rotation vector ``φ = log(R_2ᵀ R_1)`` (3 floats, rad) and hand
+    2's rotation ``r2`` (3, 3); zero when ``φ`` is."""
+    x, y, z = phi
+    n = math.sqrt(x * x + y * y + z * z)
+    if n == 0.0:
+        return 0.0, 0.0, 0.0
+    k = math.tan(0.25 * n) / n
+    a, b, c = r2.dot((x * k, y * k, z * k)).tolist()
+    return a, b, c
+
+
 def absolute_rotation_map(r1: np.ndarray, r2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Absolute rotation ``R_a`` and the (3, 3) map ``B`` with ``ω_a = ω_2 + B (ω_1 − ω_2)``.
 
-    ``R_a = R_2 R_h`` with ``R_h = exp(φ/2)``, ``φ = log(R_2ᵀ R_1)``; differentiating,
-    ``ω_a = ω_2 + R_a ω_h`` with the body rate ``ω_h = ½ J_exp(φ/2) J_log(R_r) R_1ᵀ (ω_1 − ω_2)``
-    (``J_exp``, ``J_log``: pinocchio's right Jacobians of exp3 and log3), so
-    ``B = ½ R_a J_exp(φ/2) J_log(R_r) R_1ᵀ``. Near ``R_r = I``, ``B ≈ I/2``.
+    ``R_a = R_2 R_h`` with ``R_h = exp(φ/2)``, ``φ = log(R_2ᵀ R_1)``, so ``R_r = R_h R_h``
+    and ``R_1 = R_a R_h``. The body rates: ``Ω_r = R_1ᵀ (ω_1 − ω_2) = (I + R_hᵀ) Ω_h``, so
+    ``ω_a = ω_2 + R_a Ω_h`` gives ``B = R_a (I + R_hᵀ)⁻¹ R_1ᵀ = R_a (I + R_h)⁻¹ R_aᵀ``.
+    For a rotation by ``θ`` about the unit ``k``, ``(I + R)⁻¹ = ½ (I − tan(θ/2) [k]×)``
+    (on the eigenvalues: ``1/(1 + e^{iθ}) = ½ (1 − i tan(θ/2))``), and ``R_a`` (like
+    ``R_2``) maps ``φ``'s axis as ``R_2`` does, so
+
+        ``B = ½ (I − [a]×)``,  ``a = R_2 u``,  ``u = tan(|φ|/4) φ/|φ|``
+
+    (:func:`half_rotation_axis`). Near ``R_r = I``, ``B ≈ I/2``. It equals
+    ``½ R_a J_exp(φ/2) J_log(R_r) R_1ᵀ`` from pinocchio's right Jacobians of exp3 and
+    log3 (``tests/test_dual_task.py``), at a fraction of the cost.
     """
     r_r = r2.T @ r1
     phi = np.asarray(pin.log3(r_r))
     _check_relative_angle(phi)
-    half = 0.5 * phi
-    r_a = r2 @ np.asarray(pin.exp3(half))
-    b = 0.5 * (r_a @ (np.asarray(pin.Jexp3(half)) @ (np.asarray(pin.Jlog3(r_r)) @ r1.T)))
-    return r_a, b
+    r_a = r2 @ np.asarray(pin.exp3(0.5 * phi))
+    return r_a, 0.5 * (np.eye(3) - skew(np.array(half_rotation_axis(phi.tolist(), r2))))
 
 
 def absolute_jacobian(
@@ -298,23 +318,48 @@ class CooperativeState:
     """The two hands and their cooperative variables at one joint vector (see :class:`DualArm`).
 
     Attributes: hands ``p1, r1, p2, r2`` (offsets applied) and their Jacobians ``j1``,
-    ``j2`` (6, n_i) (world axes, at the offset frames), relative pose ``p_r, r_r``,
-    absolute pose ``p_a, r_a``, the map ``b`` (3, 3) of :func:`absolute_rotation_map`, and
-    Jacobians ``j_r`` and ``j_a`` (6, n1 + n2) (twist rows as in :func:`relative_jacobian`
-    and :func:`absolute_jacobian`), computed on first use (the controller stacks its
-    rows with :meth:`DualArm.task_rows` instead).
+    ``j2`` (6, n_i) (world axes, at the offset frames), relative rotation ``r_r``,
+    absolute pose ``p_a, r_a`` and ``a`` (3 floats, :func:`half_rotation_axis`). Computed
+    on first use: ``d = p1 − p2``, the relative position ``p_r``, the map ``b`` (3, 3) of
+    :func:`absolute_rotation_map`, and the Jacobians ``j_r`` and ``j_a`` (6, n1 + n2)
+    (twist rows as in :func:`relative_jacobian` and :func:`absolute_jacobian`; the
+    controller stacks its rows with :meth:`DualArm.task_rows` instead).
     """
 
-    __slots__ = ("_j_a", "_j_r", "b", "j1", "j2", "p1", "p2", "p_a", "p_r", "r1", "r2", "r_a",
-                 "r_r")
+    __slots__ = ("_b", "_d", "_j_a", "_j_r", "_p_r", "a", "j1", "j2", "p1", "p2", "p_a", "r1",
+                 "r2", "r_a", "r_r")
 
     def __init__(self, p1: np.ndarray, r1: np.ndarray, j1: np.ndarray, p2: np.ndarray,
-                 r2: np.ndarray, j2: np.ndarray, p_r: np.ndarray, r_r: np.ndarray,
-                 p_a: np.ndarray, r_a: np.ndarray, b: np.ndarray) -> None:
+                 r2: np.ndarray, j2: np.ndarray, r_r: np.ndarray, p_a: np.ndarray,
+                 r_a: np.ndarray, a: tuple[float, float, float]) -> None:
         self.p1, self.r1, self.j1, self.p2, self.r2, self.j2 = p1, r1, j1, p2, r2, j2
-        self.p_r, self.r_r, self.p_a, self.r_a, self.b = p_r, r_r, p_a, r_a, b
+        self.r_r, self.p_a, self.r_a, self.a = r_r, p_a, r_a, a
+        self._d: np.ndarray | None = None
+        self._p_r: np.ndarray | None = None
+        self._b: np.ndarray | None = None
         self._j_r: np.ndarray | None = None
         self._j_a: np.ndarray | None = None
+
+    @property
+    def d(self) -> np.ndarray:
+        """``p_1 − p_2`` (3,) m, world axes."""
+        if self._d is None:
+            self._d = self.p1 - self.p2
+        return self._d
+
+    @property
+    def p_r(self) -> np.ndarray:
+        """Relative position (3,) m, hand 1 in hand 2's frame (:func:`relative_pose`)."""
+        if self._p_r is None:
+            self._p_r = self.r2.T.dot(self.d)
+        return self._p_r
+
+    @property
+    def b(self) -> np.ndarray:
+        """The map (3, 3) of :func:`absolute_rotation_map`: ``½ (I − [a]×)``."""
+        if self._b is None:
+            self._b = 0.5 * (np.eye(3) - skew(np.array(self.a)))
+        return self._b
 
     @property
     def j_r(self) -> np.ndarray:
@@ -383,10 +428,15 @@ class DualArm:
                 pin.FrameType.OP_FRAME), False)))
             self._models.append(model)
             self._datas.append(model.createData())
+        # Pinocchio's placements of the hand frames, and (on first use, joint_position) the
+        # translations of joints: live views into each arm's data, which every forward pass
+        # (state, hand) overwrites in place; read once per step instead of indexed anew.
+        self._hands = [d.oMf[f] for d, f in zip(self._datas, self._frames, strict=True)]
+        self._joint_views: dict[tuple[int, int], np.ndarray] = {}
         # task_rows: T (rows, 12) maps the two hand twists (v1, w1, v2, w2) to the rows
         # (one per number of angular rows); blockdiag(J1, J2) (12, n) holds the Jacobians.
         self._blocks = np.zeros((12, self.n))
-        self._t: dict[int, np.ndarray] = {}
+        self._t: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.offsets: tuple[Offset, Offset] = ((np.zeros(3), np.eye(3)),
                                                (np.zeros(3), np.eye(3)))
         if offsets is not None:
@@ -453,24 +503,30 @@ class DualArm:
             j1 = pin.computeFrameJacobian(m1, d1, q[:n1], f1, lwa)
             j2 = pin.computeFrameJacobian(m2, d2, q[n1:], f2, lwa)
             # One copy of each placement (homogeneous: a new 4 x 4) instead of two attribute
-            # views and two copies; the positions are views into it, the rotations contiguous.
-            h1, h2 = d1.oMf[f1].homogeneous, d2.oMf[f2].homogeneous
+            # views and two copies; the positions are views into it, the rotations contiguous
+            # copies (numpy's dot on a strided 3 x 3 view costs half as much again).
+            h1, h2 = self._hands[0].homogeneous, self._hands[1].homogeneous
             p1, r1, p2, r2 = h1[:3, 3], h1[:3, :3].copy(), h2[:3, 3], h2[:3, :3].copy()
         else:
             p1, r1, j1 = self.hand(0, q[:n1])
             p2, r2, j2 = self.hand(1, q[n1:])
-        r2t = r2.T
-        r_r = r2t.dot(r1)
+        r_r = r2.T.dot(r1)
         phi = pin.log3(r_r)
-        if phi.dot(phi) > MAX_RELATIVE_ANGLE * MAX_RELATIVE_ANGLE:
+        x, y, z = phi.tolist()
+        angle_sq = x * x + y * y + z * z
+        if angle_sq > MAX_RELATIVE_ANGLE * MAX_RELATIVE_ANGLE:
             _check_relative_angle(phi)
-        half = 0.5 * phi
-        r_a = r2.dot(pin.exp3(half))
-        # B of absolute_rotation_map: omega_a = omega_2 + B (omega_1 - omega_2).
-        b = r_a.dot(pin.Jexp3(half).dot(pin.Jlog3(r_r).dot(r1.T)))
-        b *= 0.5
-        return CooperativeState(p1, r1, j1, p2, r2, j2, r2t.dot(p1 - p2), r_r, 0.5 * (p1 + p2),
-                                r_a, b)
+        # a = R_2 u of half_rotation_axis, from R_2 phi (one product instead of a tuple's)
+        if angle_sq > 0.0:
+            n = math.sqrt(angle_sq)
+            k = math.tan(0.25 * n) / n
+            ax, ay, az = r2.dot(phi).tolist()
+            a = (ax * k, ay * k, az * k)
+        else:
+            a = (0.0, 0.0, 0.0)
+        phi *= 0.5
+        return CooperativeState(p1, r1, j1, p2, r2, j2, r_r, 0.5 * (p1 + p2),
+                                r2.dot(pin.exp3(phi)), a)
 
     def elbow_index(self, i: int) -> int:
         """Index in ``q`` (n1 + n2,) of arm ``i``'s elbow (fourth joint, :func:`reach_chain`)."""
@@ -498,37 +554,55 @@ class DualArm:
     def joint_position(self, i: int, joint: int) -> list[float]:
         """World position (m, as 3 floats) of pinocchio joint ``joint`` of arm ``i`` at the
         joint angles of the last :meth:`state` or :meth:`hand` (its forward pass)."""
-        return list(self._datas[i].oMi[joint].translation.tolist())
+        view = self._joint_views.get((i, joint))
+        if view is None:
+            view = self._joint_views[(i, joint)] = self._datas[i].oMi[joint].translation
+        out: list[float] = view.tolist()
+        return out
 
-    def task_rows(self, st: CooperativeState, angular: np.ndarray) -> np.ndarray:
+    def task_rows(self, st: CooperativeState,
+                  angular: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
         """Stacked Jacobian ``[R̄_2 J_r; J_a,v; K J_a,ω]`` (9 + k, n) at state ``st``.
 
         Rows: the relative twist in *world* axes (6: :attr:`CooperativeState.j_r`
         turned by ``R̄_2 = blockdiag(R_2, R_2)``; a task-priority level is unchanged by an
         orthonormal change of its rows' basis, and in world axes its coefficients are
         constant but for the lever), the absolute linear velocity (3) and ``K ω_a`` for
-        the given (k, 3) ``angular`` rows ``K`` (for example ``up`` for the yaw rate, or
-        tilt rows). All of it is one product ``T · blockdiag(J_1, J_2)`` of the hands'
-        Jacobians with a (9 + k, 12) matrix of eq. 5a-5b's coefficients on the columns
-        ``(v_1, ω_1, v_2, ω_2)``:
+        the given (k, 3) ``angular`` rows ``K`` (an array or k rows of 3 floats; for
+        example ``up`` for the yaw rate, or tilt rows). All of it is one product
+        ``T · blockdiag(J_1, J_2)`` of the hands' Jacobians with a (9 + k, 12) matrix of
+        eq. 5a-5b's coefficients on the columns ``(v_1, ω_1, v_2, ω_2)``:
 
         * relative: ``[I, 0, −I, [d]×]`` and ``[0, I, 0, −I]`` (``d = p_1 − p_2``),
         * absolute linear: ``[½ I, 0, ½ I, 0]``,
-        * angular: ``K [0, B, 0, I − B]``.
+        * angular: ``K [0, B, 0, I − B]``; with ``B = ½ (I − [a]×)``
+          (:func:`absolute_rotation_map`) a row ``k`` gives ``½ (k − k × a)`` and
+          ``½ (k + k × a)``, in floats.
         """
-        k = angular.shape[0]
-        t = self._t.get(k)
-        if t is None:
-            t = self._t[k] = np.zeros((9 + k, 12))
+        rows = angular.tolist() if isinstance(angular, np.ndarray) else angular
+        k = len(rows)
+        cached = self._t.get(k)
+        if cached is None:
+            t = np.zeros((9 + k, 12))
             eye = np.eye(3)
             t[0:3, 0:3] = t[3:6, 3:6] = eye
             t[0:3, 6:9] = t[3:6, 9:12] = -eye
             t[6:9, 0:3] = t[6:9, 6:9] = 0.5 * eye
-        x, y, z = (st.p1 - st.p2).tolist()
-        t[0:3, 9:12] = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
-        kb = angular.dot(st.b)
-        t[9:, 3:6] = kb
-        np.subtract(angular, kb, out=t[9:, 9:12])
+            # flat indices of the entries set per step: [d]x, then per angular row its B and
+            # I - B parts (one put instead of three block assignments)
+            flat = [r * 12 + c for r in range(3) for c in range(9, 12)]
+            for r in range(9, 9 + k):
+                flat += [r * 12 + c for c in (3, 4, 5, 9, 10, 11)]
+            cached = self._t[k] = (t, np.array(flat, dtype=np.intp))
+        t, idx = cached
+        x, y, z = st.d.tolist()
+        values = [0.0, -z, y, z, 0.0, -x, -y, x, 0.0]
+        ax, ay, az = st.a
+        for kx, ky, kz in rows:
+            cx, cy, cz = ky * az - kz * ay, kz * ax - kx * az, kx * ay - ky * ax
+            values += (0.5 * (kx - cx), 0.5 * (ky - cy), 0.5 * (kz - cz),
+                       0.5 * (kx + cx), 0.5 * (ky + cy), 0.5 * (kz + cz))
+        t.put(idx, values)
         blocks = self._blocks
         n1 = self.n1
         blocks[0:6, :n1] = st.j1

@@ -151,6 +151,7 @@ class TaskPriority:
         self._llt = eigenpy.LLT(np.eye(1))
         self._check = eigenpy.LLT(np.eye(1))
         self._masks: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._plans: dict[tuple[int, ...], tuple[int, int, int]] = {}  # _plan, per sizes
         self._sizes: tuple[int, ...] = ()
         self._llt_sigma = eigenpy.LLT(np.eye(1))
         self._gram: np.ndarray | None = None  # A A^T of the levels solved stacked
@@ -224,39 +225,58 @@ class TaskPriority:
         on its own with the projector ``P = I − Aᵀ (A Aᵀ)⁻¹ A`` of those above; when
         that fails too, and for the projected scheme, level by level.
         """
-        n = self.n
-        m = jac.shape[0]
-        if sum(sizes) != m or jac.shape[1:] != (n,) or xdot.shape != (m,):
-            raise ValueError(f"solve_stacked: expected jac (m, {n}), xdot (m,) and sizes summing "
-                             f"to m, got {jac.shape}, {xdot.shape} and {sizes}")
+        plan = self._plans.get(sizes)
+        if plan is None:
+            plan = self._plans[sizes] = self._plan(sizes)
+        m, head, rows = plan
+        if jac.shape != (m, self.n) or xdot.shape != (m,):
+            raise ValueError(f"solve_stacked: expected jac (m, {self.n}), xdot (m,) and sizes "
+                             f"summing to m, got {jac.shape}, {xdot.shape} and {sizes}")
         self._sizes = sizes
         self._gram = None
         self._sigma = []
         self.rank = []
-        if self.shortcut and self.scheme == "recursive":
-            head = len(sizes)
+        if head:  # the shortcut, first with every active level (the controller's usual case)
+            if rows <= self.n and self._exact(jac if rows == m else jac[:rows], sizes[:head]):
+                return self._stacked(jac, xdot, sizes, head, rows)
+            head -= 1  # once more without the last active level
             while head and sizes[head - 1] == 0:
                 head -= 1
-            for attempt in range(2):
-                rows = sum(sizes[:head])
-                if 0 < rows <= n and self._exact(jac[:rows], sizes[:head]):
-                    self.stacked = head
-                    self.rank = list(sizes[:head])
-                    a = jac[:rows]
-                    y = self._llt.solve(xdot[:rows])
-                    qdot = a.T.dot(y if y.ndim == 1 else y.reshape(rows))  # eigenpy: 1 -> (1, 1)
-                    if rows == m:  # only inactive levels after the stack
-                        self._sigma = [float("nan")] * (len(sizes) - head)
-                        self.rank += [0] * (len(sizes) - head)
-                        return qdot
-                    p = self._eye - a.T.dot(self._llt.solve(a))
-                    return self._levels(jac[rows:], xdot[rows:], sizes[head:], qdot, p)
-                if attempt == 0:  # once more without the last active level
-                    head -= 1
-                    while head and sizes[head - 1] == 0:
-                        head -= 1
+            rows = sum(sizes[:head])
+            if 0 < rows <= self.n and self._exact(jac[:rows], sizes[:head]):
+                return self._stacked(jac, xdot, sizes, head, rows)
         self.stacked = 0
-        return self._levels(jac, xdot, sizes, np.zeros(n), None)
+        return self._levels(jac, xdot, sizes, np.zeros(self.n), None)
+
+    def _plan(self, sizes: tuple[int, ...]) -> tuple[int, int, int]:
+        """Rows ``m`` of ``sizes``, and the levels and rows of the shortcut's first try (the
+        active levels up to the last; 0 levels where the shortcut does not apply)."""
+        head = len(sizes)
+        while head and sizes[head - 1] == 0:
+            head -= 1
+        rows = sum(sizes[:head])
+        if not (self.shortcut and self.scheme == "recursive"):
+            head = 0
+        return sum(sizes), head, rows
+
+    def _stacked(self, jac: np.ndarray, xdot: np.ndarray, sizes: tuple[int, ...], head: int,
+                 rows: int) -> np.ndarray:
+        """The first ``head`` levels (``rows`` rows) solved at once (``self._llt`` holds their
+        factor, :meth:`_exact`), the rest level by level in their nullspace."""
+        self.stacked = head
+        self.rank = list(sizes[:head])
+        m = jac.shape[0]
+        a = jac if rows == m else jac[:rows]
+        y = self._llt.solve(xdot if rows == m else xdot[:rows])
+        qdot = a.T.dot(y if y.ndim == 1 else y.reshape(rows))  # eigenpy: 1 -> (1, 1)
+        if rows == m:  # only inactive levels after the stack
+            tail = len(sizes) - head
+            if tail:
+                self._sigma = [float("nan")] * tail
+                self.rank += [0] * tail
+            return qdot
+        p = self._eye - a.T.dot(self._llt.solve(a))
+        return self._levels(jac[rows:], xdot[rows:], sizes[head:], qdot, p)
 
     def _exact(self, a: np.ndarray, sizes: tuple[int, ...]) -> bool:
         """Whether every level of the stack ``a`` (m, n) has σ_min > ε (see

@@ -80,3 +80,24 @@ def test_point_following_the_goal_keeps_12cm_from_an_obstacle_on_the_path(offset
     assert worst >= 0.12, f"clearance {worst:.3f} m"
     # The goal is beyond d_max from the sphere: there the deflection is gone.
     np.testing.assert_allclose(p, p1, atol=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere"])
+def test_obstacle_distance_agrees_with_the_collision_models_signed_distance(kind):
+    """The deflector's closest point (plain floats) against skills.collision.signed_distance
+    (numpy) for a turned shape, from points outside and inside."""
+    from forethought.architecture.interfaces.geometry import quat_from_rpy
+    from forethought.skills.collision import object_obstacle, signed_distance
+    from forethought.skills.deflection import closest_point, obstacle_distance
+
+    size = {"box": (0.2, 0.1, 0.3), "cylinder": (0.05, 0.2), "sphere": (0.07,)}[kind]
+    ob = object_obstacle("post", kind, size, (0.3, -0.2, 0.4), quat_from_rpy((0.3, -0.5, 1.1)))
+    rng = np.random.default_rng(8)
+    for x in rng.uniform(-0.3, 0.3, (200, 3)) + ob.center:
+        d, away = obstacle_distance(x, ob)
+        true = float(signed_distance(x[None, :], np.zeros(1), ob)[0])
+        assert d == pytest.approx(max(true, 0.0), abs=1e-12)
+        o, inside = closest_point(x, ob)
+        assert inside == (true <= 0.0)
+        if not inside:
+            np.testing.assert_allclose(x - o, d * away, atol=1e-12)

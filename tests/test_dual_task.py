@@ -12,6 +12,7 @@ from forethought.skills.dual_task import (
     DualArm,
     absolute_jacobian,
     absolute_pose,
+    absolute_rotation_map,
     grasp_offsets,
     relative_jacobian,
     relative_pose,
@@ -118,6 +119,27 @@ def test_absolute_pose_refuses_opposed_hands():
     r1 = np.asarray(pin.exp3(np.array([0.0, np.pi, 0.0])))
     with pytest.raises(ValueError, match="grasp offsets"):
         absolute_pose(np.zeros(3), r1, np.ones(3), np.eye(3))
+
+
+def test_absolute_rotation_map_closed_form_equals_pinocchio_jacobians():
+    """B = 1/2 (I - [R_2 u]x), u = tan(|phi|/4) phi/|phi| (the controller's form) against
+    B = 1/2 R_a J_exp(phi/2) J_log(R_r) R_1^T from pinocchio's exp3/log3 Jacobians, for
+    relative rotations from 0 up to near pi, and against a finite difference of R_a."""
+    rng = np.random.default_rng(5)
+    for angle in (0.0, 1e-9, 0.3, 1.5, 2.5, 3.1):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        r2 = np.asarray(pin.exp3(rng.uniform(-2, 2, 3)))
+        r1 = r2 @ np.asarray(pin.exp3(angle * axis))
+        r_a, b = absolute_rotation_map(r1, r2)
+        phi = np.asarray(pin.log3(r2.T @ r1))
+        ref = 0.5 * r_a @ np.asarray(pin.Jexp3(0.5 * phi)) @ np.asarray(pin.Jlog3(r2.T @ r1)) \
+            @ r1.T
+        np.testing.assert_allclose(b, ref, atol=1e-9)
+        # omega_a = omega_2 + B (omega_1 - omega_2): turn hand 1 alone by a small rotation
+        w1, h = rng.normal(size=3), 1e-6
+        r_a2, _ = absolute_rotation_map(np.asarray(pin.exp3(h * w1)) @ r1, r2)
+        np.testing.assert_allclose(np.asarray(pin.log3(r_a2 @ r_a.T)) / h, b @ w1, atol=1e-5)
 
 
 # ---------------------------------------------------------------- Jacobians
