@@ -92,6 +92,15 @@ class CooperativeSettings:
         limit, which a joint position loop follows with a lag that shows as drift.
     velocity_fraction : float
         The joint velocities are scaled into this fraction of the arms' limits.
+    scale_rise : float, 1/s
+        Fastest rate at which that uniform factor may grow back toward 1 (it drops at
+        once, as the limits require). A lowest-priority row in near-conflict with the
+        higher levels (a joint-limit row whose projected Jacobian has a small singular
+        value) asks for joint speeds of order ``rate/σ``, so the factor follows ``σ`` and
+        can jump from 0.25 to 1 and back within three periods; the object's speed jumps
+        with it, and the arms' joint loops, lagging differently, squeeze the object
+        between the hands (12.0 N in ``unforeseen_obstacle`` seed 9, 5.6 N with the rise
+        bounded).
     reach_margin : float, m
         The deflected goal (with a deflector) is kept so that each arm's wrist stays this
         far inside its reach (see ``CooperativeController._within_reach``).
@@ -112,6 +121,7 @@ class CooperativeSettings:
     joint_limits: bool = True
     joint_limit_rate: float = 0.2
     velocity_fraction: float = 1.0
+    scale_rise: float = 2.0
     reach_margin: float = 0.05
     damping: Damping = field(default_factory=Damping)
     scheme: Literal["recursive", "projected"] = "recursive"
@@ -128,6 +138,8 @@ class CooperativeSettings:
         if not 0.0 < self.velocity_fraction <= 1.0:
             raise ValueError(f"velocity_fraction: expected in (0, 1], got "
                              f"{self.velocity_fraction}")
+        if not self.scale_rise > 0.0:
+            raise ValueError(f"scale_rise: expected > 0 1/s, got {self.scale_rise}")
         if not self.reach_margin >= 0.0:
             raise ValueError(f"reach_margin: expected >= 0 m, got {self.reach_margin}")
         if not 0.0 <= self.joint_margin < 0.5:
@@ -228,6 +240,7 @@ class CooperativeController:
         x, y, z = p0.tolist()
         self._nominal_prev = self._goal_prev = (x, y, z)
         self.tilt_active = False
+        self.scale = 1.0
         if self.deflector is not None:
             self.deflector.reset(p0)
 
@@ -399,7 +412,14 @@ class CooperativeController:
             qdot = self._solve(jac, xdot, top, limits)
         self.resolved = again
         self.limit_joints = 0 if limits is None else limits[0].shape[0]
-        qdot, self.scale = scale_to_limits(qdot, self._velocity_limits)
+        # Uniform velocity scaling (keeps the priorities), its factor recovering at most at
+        # scale_rise: see CooperativeSettings.scale_rise.
+        qdot, scale = scale_to_limits(qdot, self._velocity_limits)
+        allowed = self.scale + s.scale_rise * dt
+        if scale > allowed:
+            qdot *= allowed / scale
+            scale = allowed
+        self.scale = scale
         return qdot
 
     def _solve(self, jac: np.ndarray, xdot: np.ndarray, top: int,

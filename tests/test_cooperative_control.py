@@ -145,3 +145,27 @@ def test_deflection_keeps_box_12cm_from_obstacle_on_its_path(setups, name):
                      f"{res['violation']:.3f} rad past it; the joint-limit level has no "
                      f"freedom left under the relative pose, absolute pose and tilt")
     assert res["violation"] < 0.0
+
+
+def test_velocity_scale_drops_at_once_and_recovers_at_most_at_scale_rise(setups):
+    """With the joints' speeds cut to 4 % of their limits the uniform factor drops below 1
+    while the path is fast; each step keeps every joint within its limit, and the factor
+    grows back by at most scale_rise * dt a step (no speed burst)."""
+    setup = setups["dual_panda"]
+    settings = CooperativeSettings(velocity_fraction=0.04, scale_rise=1.5)
+    ctl = CooperativeController(setup.dual, settings)
+    dt = 1 / 30
+    q = setup.q0.copy()
+    ctl.start(q)
+    limits = 0.04 * setup.dual.velocity_limits
+    scales = [ctl.scale]
+    for i in range(int((setup.path.duration + 3.0) / dt)):
+        qdot = ctl.step(q, setup.path.sample(i * dt), dt)
+        assert np.all(np.abs(qdot) <= limits * (1 + 1e-9))
+        scales.append(ctl.scale)
+        q = q + qdot * dt
+    rise = np.diff(scales)
+    assert min(scales) < 0.5, "the limits never bound: nothing checked"
+    assert rise.max() <= 1.5 * dt + 1e-12
+    assert rise.max() > 0.5 * 1.5 * dt, "the factor never recovered at its bound"
+    assert scales[-1] > min(scales)
