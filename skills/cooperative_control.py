@@ -47,11 +47,8 @@ import numpy as np
 import pinocchio as pin
 
 from forethought.skills.deflection import Deflector, Vec
-from forethought.skills.dual_task import (
-    CooperativeState,
-    DualArm,
-    tilt_basis,
-)
+from forethought.skills.dual_arm import CooperativeState, DualArm
+from forethought.skills.dual_task import tilt_basis
 from forethought.skills.pose_path import PosePath, Reference
 from forethought.skills.task_priority import (
     Damping,
@@ -153,7 +150,7 @@ class CooperativeSettings:
 
 
 class CooperativeController:
-    """The CoSTP controller of seed 004 Fig. 2 for a :class:`~skills.dual_task.DualArm`.
+    """The CoSTP controller of seed 004 Fig. 2 for a :class:`~skills.dual_arm.DualArm`.
 
     Call :meth:`start` at the grasp (it fixes the relative pose to hold), then
     :meth:`step` once per control period with the reference of that instant
@@ -263,7 +260,7 @@ class CooperativeController:
 
         The hands move with the object, so at an absolute position ``x`` arm i's wrist
         is at ``w_i + x − p_a``; its distance from the shoulder ``s_i`` must stay in
-        ``[near_i + m, far_i − m]`` (:func:`skills.dual_task.reach_chain` over the elbow's
+        ``[near_i + m, far_i − m]`` (:func:`skills.dual_arm.reach_chain` over the elbow's
         range outside its joint-limit band; ``m`` = ``reach_margin``): ``x`` in a shell
         about ``c_i = s_i − w_i + p_a``. Where the nominal ``p_n`` is outside a shell
         already, that shell is widened to ``p_n``: the bound never moves the nominal.

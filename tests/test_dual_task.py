@@ -8,8 +8,8 @@ import pytest
 
 from forethought.architecture.bench_controller import dual_iiwa_config
 from forethought.architecture.embodiment import load_embodiment
+from forethought.skills.dual_arm import DualArm
 from forethought.skills.dual_task import (
-    DualArm,
     absolute_jacobian,
     absolute_pose,
     absolute_rotation_map,

@@ -8,7 +8,8 @@ import pytest
 
 from forethought.architecture.bench_controller import dual_iiwa_config
 from forethought.architecture.embodiment import load_embodiment
-from forethought.skills.dual_task import DualArm, tilt_jacobian
+from forethought.skills.dual_arm import DualArm
+from forethought.skills.dual_task import tilt_jacobian
 from forethought.skills.kinematics import kinematics_for
 from forethought.skills.task_priority import (
     Damping,

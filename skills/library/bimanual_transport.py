@@ -1,7 +1,7 @@
 """bimanual_transport: both hands carry the object they hold, level, to a target.
 
 Hand ports ``first`` and ``second``. The two arms are one cooperative system
-(:class:`skills.dual_task.DualArm`, seed 004 eq. 4-5) and every control period
+(:class:`skills.dual_arm.DualArm`, seed 004 eq. 4-5) and every control period
 runs the CoSTP controller of :mod:`skills.cooperative_control` (seed 004 Fig. 2,
 eq. 6): relative pose of the hands held first, the absolute pose on a
 minimum-jerk path second (seed 000 eq. 4, :class:`PosePath`), the object's tilt
@@ -80,7 +80,8 @@ from forethought.skills.cooperative_control import (
     relative_drift,
 )
 from forethought.skills.deflection import Deflector
-from forethought.skills.dual_task import CooperativeState, DualArm, grasp_offsets, tilt
+from forethought.skills.dual_arm import CooperativeState, DualArm
+from forethought.skills.dual_task import grasp_offsets, tilt
 from forethought.skills.kinematics import ArmKinematics, kinematics_for
 from forethought.skills.obstacle_clearance import least_clearance, object_spheres
 
