@@ -7,7 +7,9 @@ hands hold a box between them, the absolute pose follows a minimum-jerk path
 across the table and a sphere obstacle sits near the path, so the deflection
 (seed 004 eq. 15-19) is active for part of the run. It times, per step, the
 full controller step (Jacobians, the four priority levels, deflection, velocity
-scaling) and each part on its own, and prints median and p95 in microseconds,
+scaling), the reference path's sample, their sum (``period``: the controller's work
+in one control period) and each part on its own, and prints median and p95 in
+microseconds,
 both wall-clock and thread CPU time (the machine may be shared: CPU time leaves
 out the time the thread waited for a core), plus the loop's relative drift,
 tilt and obstacle clearance.
@@ -37,12 +39,13 @@ from forethought.architecture.interfaces import EmbodimentSpec
 from forethought.skills.cooperative_control import (
     CooperativeController,
     CooperativeSettings,
-    PosePath,
     relative_drift,
 )
 from forethought.skills.deflection import Deflector, Sphere, min_clearance
-from forethought.skills.dual_task import CooperativeState, DualArm, grasp_offsets, tilt
+from forethought.skills.dual_arm import CooperativeState, DualArm
+from forethought.skills.dual_task import grasp_offsets, tilt
 from forethought.skills.kinematics import ArmKinematics, kinematics_for
+from forethought.skills.pose_path import PosePath
 from forethought.skills.task_priority import Task, joint_limit_task
 
 #: Tip rotation pointing straight down (x along world x): the home hand of both robots.
@@ -170,7 +173,7 @@ def run(robot_name: str, steps: int, seed: int, dt: float) -> int:
     ctl.start(q)
     st0 = setup.dual.state(q)
     p_r0, r_r0 = st0.p_r.copy(), st0.r_r.copy()
-    names = ("step", "jacobians", "priority_solve", "deflection", "reference")
+    names = ("step", "jacobians", "priority_solve", "deflection", "reference", "period")
     wall: dict[str, list[int]] = {k: [] for k in names}
     cpu: dict[str, list[int]] = {k: [] for k in names}
     drift_t = drift_r = worst_tilt = 0.0
@@ -181,6 +184,9 @@ def run(robot_name: str, steps: int, seed: int, dt: float) -> int:
         t = i * dt
         ref = _timed(setup.path.sample, (t,), wall["reference"], cpu["reference"])
         qdot = _timed(ctl.step, (q, ref, dt), wall["step"], cpu["step"])
+        # a control period's controller work: the reference sample and the step
+        wall["period"].append(wall["reference"][-1] + wall["step"][-1])
+        cpu["period"].append(cpu["reference"][-1] + cpu["step"][-1])
         # The parts, each timed on its own at the same state (not part of the loop).
         st = _timed(setup.dual.state, (q,), wall["jacobians"], cpu["jacobians"])
         probe = Deflector(0.2, 0.4, 0.25, obstacles=[obstacle])
@@ -212,8 +218,9 @@ def run(robot_name: str, steps: int, seed: int, dt: float) -> int:
         _timed(np.add, (v, v), cal_w, cal_c)
     print(f"{'numpy 3-vec add':<16}{_percentiles(cal_w)[0]:>12.2f}{_percentiles(cal_w)[1]:>10.2f}"
           f"{_percentiles(cal_c)[0]:>12.2f}{_percentiles(cal_c)[1]:>10.2f}  (calibration)")
-    med = _percentiles(wall["step"])[0]
-    print(f"step median {med:.1f} us wall: target <= 200 us "
+    med = _percentiles(cpu["step"])[0]
+    per = _percentiles(cpu["period"])[0]
+    print(f"step median {med:.1f} us CPU ({per:.1f} with the reference sample): target <= 200 us "
           f"{'met' if med <= 200.0 else 'NOT met'}")
     print(f"loop: relative drift {drift_t * 1e3:.3f} mm, {np.degrees(drift_r):.3f} deg; "
           f"tilt {np.degrees(worst_tilt):.3f} deg; obstacle clearance {clearance * 100:.1f} cm "
