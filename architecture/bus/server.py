@@ -213,25 +213,26 @@ class RobotNode:
         """
         self.start()
         reason: list[str] = []
-        wake = threading.Event()
 
         def on_signal(signum: int, _frame: FrameType | None) -> None:
+            # Only record it: the handler runs on the main thread between two bytecodes,
+            # possibly inside Event.wait holding the event's lock, so an Event.set() here
+            # could wait for that lock forever (a sim once ignored two SIGTERMs so).
             reason.append(signal.Signals(signum).name)
-            wake.set()
 
         previous: dict[signal.Signals, Any] = {}
         if handle_signals and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 previous[sig] = signal.signal(sig, on_signal)
         try:
-            while not wake.is_set():
+            while not reason:
                 if self.shutdown_requested.is_set():
                     reason.append("shutdown query")
                     break
                 if stop_event is not None and stop_event.is_set():
                     reason.append("stop event")
                     break
-                wake.wait(0.05)  # short waits: signal handlers run between them
+                time.sleep(0.05)  # short sleeps: the loop sees a signal within 50 ms
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
