@@ -136,7 +136,9 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
     loaded = load_all(args.task, args.embodiment, roles=args.role)
     _report_compiled(loaded.compiled, choices_to_stderr=args.format != "ascii")
-    print(loaded.compiled.render(args.format), end="" if args.format != "ascii" else "\n")
+    from forethought.architecture.tree_export import render
+
+    print(render(loaded.compiled, args.format), end="" if args.format != "ascii" else "\n")
     return EXIT_OK
 
 
@@ -566,22 +568,32 @@ def _verbosity_args(p: argparse.ArgumentParser, default: Any) -> None:
                        help="log errors only")
 
 
-def configure_logging(verbose: int, quiet: int) -> None:
+def configure_logging(verbose: int, quiet: int) -> Callable[[], None]:
     """The ``forethought`` loggers' level: -v info, -vv debug, -q errors only.
 
     Without either flag nothing is changed: Python's default shows warnings
     and errors on stderr (and a program embedding us keeps its own settings).
+    Returns what puts the logger back as it was (:func:`main` calls it at the
+    end, so that a command run in-process leaves no setting behind).
     """
-    if not verbose and not quiet:
-        return
-    level = min(max(logging.WARNING - 10 * verbose + 10 * quiet, logging.DEBUG), logging.CRITICAL)
     logger = logging.getLogger("forethought")
+    before = (logger.level, logger.propagate, list(logger.handlers))
+
+    def restore() -> None:
+        logger.setLevel(before[0])
+        logger.propagate = before[1]
+        logger.handlers[:] = before[2]
+
+    if not verbose and not quiet:
+        return restore
+    level = min(max(logging.WARNING - 10 * verbose + 10 * quiet, logging.DEBUG), logging.CRITICAL)
     logger.setLevel(level)
     if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
         handler = _StderrHandler()
         handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
         logger.addHandler(handler)
         logger.propagate = False  # one line per record, not a second from the root's handlers
+    return restore
 
 
 class _StderrHandler(logging.StreamHandler):
@@ -598,7 +610,14 @@ class _StderrHandler(logging.StreamHandler):
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    configure_logging(args.verbose, int(args.quiet))
+    restore_logging = configure_logging(args.verbose, int(args.quiet))
+    try:
+        return _dispatch(args)
+    finally:
+        restore_logging()
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except InputError as err:

@@ -260,10 +260,6 @@ class StateMachine(py_trees.composites.Composite):
         super().stop(new_status)
 
 
-#: What :meth:`CompiledTask.render` writes.
-RENDER_FORMATS = ("ascii", "dot", "btcpp")
-
-
 @dataclass
 class CompiledTask:
     """The tree for one task on one embodiment."""
@@ -289,16 +285,15 @@ class CompiledTask:
         return self.binding.outcomes.get("/")
 
     def render(self, fmt: str = "ascii") -> str:
-        """The tree as text: ``ascii`` (py_trees), ``dot`` (Graphviz) or ``btcpp`` (BT.CPP v4)."""
+        """The tree as py_trees' text rendering (``ascii``).
+
+        DOT and BehaviorTree.CPP XML: :mod:`forethought.architecture.tree_export`
+        (``render(compiled, fmt)`` there takes every format).
+        """
         if fmt == "ascii":
             return str(py_trees.display.ascii_tree(self.root, show_status=False))
-        from forethought.architecture import tree_export  # it imports this module
-
-        if fmt == "dot":
-            return tree_export.to_dot(self)
-        if fmt == "btcpp":
-            return tree_export.to_btcpp(self)
-        raise ValueError(f"format: expected one of {RENDER_FORMATS}, got {fmt!r}")
+        raise ValueError(f"format: expected 'ascii' here (dot and btcpp: "
+                         f"forethought.architecture.tree_export.render), got {fmt!r}")
 
 
 # --------------------------------------------------------------------------- checks

@@ -69,6 +69,21 @@ _STRUCTURE_NODES: dict[str, tuple[str, tuple[tuple[str, str], ...]]] = {
 }
 
 
+#: What :func:`render` writes.
+RENDER_FORMATS = ("ascii", "dot", "btcpp")
+
+
+def render(compiled: CompiledTask, fmt: str = "ascii") -> str:
+    """The tree as text: ``ascii`` (py_trees), ``dot`` (Graphviz) or ``btcpp`` (BT.CPP v4)."""
+    if fmt == "ascii":
+        return compiled.render("ascii")
+    if fmt == "dot":
+        return to_dot(compiled)
+    if fmt == "btcpp":
+        return to_btcpp(compiled)
+    raise ValueError(f"format: expected one of {', '.join(RENDER_FORMATS)}, got {fmt!r}")
+
+
 @dataclass(frozen=True)
 class ShapeNode:
     """One node of a tree's shape: depth, kind and id (what :func:`tree_shape` lists)."""

@@ -39,24 +39,29 @@ def test_validate_takes_shipped_names_and_suggests_the_closest(
 
 
 @pytest.mark.parametrize(("argv", "level"), [
-    (["embodiments"], logging.WARNING),
+    (["embodiments"], None),
     (["-v", "embodiments"], logging.INFO),
     (["embodiments", "-vv"], logging.DEBUG),
     (["-q", "embodiments"], logging.ERROR),
 ])
-def test_verbosity_sets_the_forethought_loggers(argv: list[str], level: int,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_verbosity_sets_the_forethought_loggers_for_the_command(
+        argv: list[str], level: int | None, capsys: pytest.CaptureFixture[str]) -> None:
+    from forethought.architecture.cli import build_parser, configure_logging
+
     logger = logging.getLogger("forethought")
-    before = logger.level, logger.propagate
+    before = logger.getEffectiveLevel()
+    args = build_parser().parse_args(argv)
+    restore = configure_logging(args.verbose, int(args.quiet))
     try:
-        assert main(argv) == 0
-        assert logger.getEffectiveLevel() == level
+        assert logger.getEffectiveLevel() == (before if level is None else level)
         logging.getLogger("forethought.bus.server").info("an info line")
         err = capsys.readouterr().err
-        assert ("an info line" in err) == (level <= logging.INFO)
+        assert ("an info line" in err) == (level is not None and level <= logging.INFO)
     finally:
-        logger.setLevel(before[0])
-        logger.propagate = before[1]
+        restore()
+    assert logger.getEffectiveLevel() == before
+    assert main(argv) == 0  # and main leaves no setting behind
+    assert logger.getEffectiveLevel() == before and logger.propagate
 
 
 def test_run_quiet_still_means_summary_only_and_errors_only() -> None:

@@ -282,7 +282,9 @@ def test_printed_tree_shows_states_transitions_and_leaves():
     assert "a: reach @arm [success->done | failure->bad]" in text
     for leaf in ("Predict", "Act", "Perceive", "done (final: success)"):
         assert leaf in text
-    dot = compile_task(t, emb(), SPECS).render("dot")
+    from forethought.architecture.tree_export import to_dot
+
+    dot = to_dot(compile_task(t, emb(), SPECS))
     assert dot.startswith("digraph")
 
 
