@@ -14,12 +14,16 @@ A scenario (DESIGN.md, "Predict, act, perceive") is a TOML file::
     [[perturb]]              # any number; at most one per object name
     object = "*"             # an object name of the task, or "*" for every object
     mass_scale = 5.0         # also size_scale (> 0), friction_scale (>= 0),
-                             # position_offset = [dx, dy, dz] m, missing = false
+                             # position_offset = [dx, dy, dz] m, missing = false,
+                             # yaw_offset = 0.0 rad (about world z, |yaw| <= pi),
+                             # fixed = false (held to the table: cannot be lifted)
 
     [[push]]                 # any number
-    object = "cube"          # one object's name
-    time = 3.0               # s of simulated time after the episode starts
-    force = [0.0, 5.0, 0.0]  # N, world frame
+    object = "cube"          # one object's name ("*": every object, with `within` only)
+    time = 3.0               # s of simulated time after the episode starts (with
+                             # `within`: the earliest start, default 0)
+    within = 0.2             # m, optional: start once a robot link is this close
+    force = [0.0, 5.0, 0.0]  # N, world frame; or move = [dx, dy, dz] m: slide it so far
     duration = 0.1           # s
 
     [[obstacle]]             # any number: objects in reality that the task (the belief)
@@ -31,6 +35,12 @@ A scenario (DESIGN.md, "Predict, act, perceive") is a TOML file::
                              # stands it on the table, [x, y, z] puts its centre there
     rpy = [0.0, 0.0, 0.0]    # rad, fixed axes x then y then z (optional)
     seen_within = 0.5        # m: vision sees it once any robot link is this close
+    next_to = "cube"         # optional, an object of the task ("*": its first object):
+                             # position = [dx, dy] is then from that object, on the table
+
+    [[expect]]               # any number: the surprises the scenario should raise
+    level = 1                # 1, 2 or 3
+    channel = "skill:load"   # a channel, or a pattern of them ("object_position:*")
 
 Semantics (``simulator.reality.perturbed_objects``): perturbations apply in
 file order and compose, so an object named in one entry also takes a ``"*"``
@@ -44,14 +54,21 @@ message``, every problem at once, in one :class:`EmbodimentError`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, cast
 
 import forethought.simulator.scenarios
-from forethought.architecture.configcheck import ConfigChecker, read_toml, resolve_config
+from forethought.architecture.configcheck import (
+    MISSING,
+    ConfigChecker,
+    read_toml,
+    resolve_config,
+)
 from forethought.architecture.embodiment import check_format
 from forethought.architecture.interfaces import (
+    ExpectedSurprise,
     ObjectPerturbation,
     ObjectSpec,
     Pose,
@@ -68,12 +85,15 @@ from forethought.simulator.reality import vertical_half_extent
 SCENARIOS_DIR = Path(str(forethought.simulator.scenarios.__file__)).resolve().parent
 ALL_OBJECTS = "*"
 
-_TOP_KEYS = ("format", "name", "description", "noise", "perturb", "push", "obstacle")
+_TOP_KEYS = ("format", "name", "description", "noise", "perturb", "push", "obstacle", "expect")
 _NOISE_KEYS = ("vision_position", "force", "joint_position")
 _PERTURB_KEYS = ("object", "mass_scale", "friction_scale", "size_scale", "position_offset",
-                 "missing")
-_PUSH_KEYS = ("object", "time", "force", "duration")
-_OBSTACLE_KEYS = ("name", "shape", "size", "position", "rpy", "seen_within")
+                 "missing", "yaw_offset", "fixed")
+_PUSH_KEYS = ("object", "time", "within", "force", "move", "duration")
+_OBSTACLE_KEYS = ("name", "shape", "size", "position", "rpy", "seen_within", "next_to")
+_EXPECT_KEYS = ("level", "channel")
+#: Surprise levels (seed 003 fig. 3.1; architecture/interfaces/surprise.py).
+_LEVELS = (1, 2, 3)
 #: Shape -> how many numbers its size has, and what they are.
 _SIZES = {"box": (3, "x, y, z extents in m"), "cylinder": (2, "radius, height in m"),
           "sphere": (1, "radius in m")}
@@ -110,10 +130,12 @@ def _read_scenario(c: ConfigChecker, data: Mapping[str, Any]) -> Scenario | None
     perturbations = _read_perturbations(c, data)
     pushes = _read_pushes(c, data)
     obstacles = _read_obstacles(c, data)
+    expect = _read_expect(c, data)
     if c.diagnostics or name is None or description is None or noise is None:
         return None
     return Scenario(name=name, description=description, perturbations=tuple(perturbations),
-                    pushes=tuple(pushes), obstacles=tuple(obstacles), noise=noise)
+                    pushes=tuple(pushes), obstacles=tuple(obstacles), noise=noise,
+                    expect=tuple(expect))
 
 
 def _read_noise(c: ConfigChecker, data: Mapping[str, Any]) -> SensorNoise | None:
@@ -148,13 +170,25 @@ def _read_perturbations(c: ConfigChecker, data: Mapping[str, Any]) -> list[Objec
         offset = c.numbers(t, "position_offset", p, (0.0, 0.0, 0.0), length=3,
                            what="dx, dy, dz in m", unit="m")
         missing = c.boolean(t, "missing", p, False)
-        if obj is None or mass is None or friction is None or size is None or offset is None \
-                or missing is None:
+        yaw = c.number(t, "yaw_offset", p, 0.0, unit="rad")
+        if yaw is not None and abs(yaw) > math.pi:
+            # Catches degrees written where radians are meant (30 for 30 degrees).
+            c.error(f"{p}.yaw_offset", f"must be within [-pi, pi] rad, got {yaw:g} rad "
+                                       f"(30 degrees is {math.radians(30.0):.4f} rad)")
+            yaw = None
+        fixed = c.boolean(t, "fixed", p, False)
+        if missing and fixed:
+            c.error(f"{p}.fixed", "an object cannot be both missing and fixed to the table")
+            fixed = None
+        if None in (obj, mass, friction, size, offset, missing, yaw, fixed):
             continue
+        assert obj is not None and mass is not None and friction is not None
+        assert size is not None and offset is not None and yaw is not None
         out.append(ObjectPerturbation(object=obj, mass_scale=mass, friction_scale=friction,
                                       size_scale=size,
                                       position_offset=(offset[0], offset[1], offset[2]),
-                                      missing=missing))
+                                      missing=bool(missing), yaw_offset=yaw,
+                                      fixed=bool(fixed)))
     return out
 
 
@@ -162,17 +196,30 @@ def _read_pushes(c: ConfigChecker, data: Mapping[str, Any]) -> list[Push]:
     out: list[Push] = []
     for p, t in c.tables(data, "push", ""):
         c.unknown_keys(t, p, _PUSH_KEYS)
+        within = c.number(t, "within", p, unit="m", gt=0) if "within" in t else None
         obj = c.string(t, "object", p)
-        if obj == ALL_OBJECTS:
-            c.error(f"{p}.object", "a push acts on one object; give its name, not '*'")
+        if obj == ALL_OBJECTS and "within" not in t:
+            c.error(f"{p}.object", "a push at a time acts on one object; give its name, not "
+                                   "'*' ('*' with `within`: each object as a hand nears it)")
             obj = None
-        time = c.number(t, "time", p, unit="s", ge=0)
-        force = c.numbers(t, "force", p, length=3, what="fx, fy, fz in N", unit="N")
+        # With `within`, time is only the earliest start: 0 unless given.
+        time = c.number(t, "time", p, 0.0 if "within" in t else MISSING, unit="s", ge=0)
+        if "force" in t and "move" in t:
+            c.error(f"{p}.move", "give either force (N) or move (m), not both")
+        if "force" not in t and "move" not in t:
+            c.error(f"{p}.force", "required key is missing (or give move = [dx, dy, dz] m)")
+        force = c.numbers(t, "force", p, (0.0, 0.0, 0.0), length=3, what="fx, fy, fz in N",
+                          unit="N")
+        move = (c.numbers(t, "move", p, length=3, what="dx, dy, dz in m", unit="m")
+                if "move" in t else None)
         duration = c.number(t, "duration", p, 0.1, unit="s", gt=0)
         if obj is None or time is None or force is None or duration is None:
             continue
+        if ("within" in t and within is None) or ("move" in t and move is None):
+            continue
         out.append(Push(object=obj, time=time, force=(force[0], force[1], force[2]),
-                        duration=duration))
+                        duration=duration, within=within,
+                        move=None if move is None else (move[0], move[1], move[2])))
     return out
 
 
@@ -201,7 +248,14 @@ def _read_obstacles(c: ConfigChecker, data: Mapping[str, Any]) -> list[Unforesee
         rpy = c.numbers(t, "rpy", p, (0.0, 0.0, 0.0), length=3,
                         what="roll, pitch, yaw in rad", unit="rad")
         within = c.number(t, "seen_within", p, SEEN_WITHIN, unit="m", ge=0)
-        if None in (name, shape, size, position, rpy, within):
+        next_to = c.string(t, "next_to", p, None)
+        if next_to is not None and position is not None and len(position) != 2:
+            c.error(f"{p}.position", f"with next_to, expected 2 values (dx, dy from "
+                                     f"'{next_to}', standing on the table), in m, got "
+                                     f"{len(position)}")
+            position = None
+        if None in (name, shape, size, position, rpy, within) or ("next_to" in t
+                                                                   and next_to is None):
             continue
         assert name is not None and shape is not None and size is not None
         assert position is not None and rpy is not None and within is not None
@@ -212,5 +266,20 @@ def _read_obstacles(c: ConfigChecker, data: Mapping[str, Any]) -> list[Unforesee
             position = (position[0], position[1], vertical_half_extent(spec))
         out.append(UnforeseenObject(name=name, shape=kind, size=size,
                                     position=(position[0], position[1], position[2]),
-                                    orientation=quat, seen_within=within))
+                                    orientation=quat, seen_within=within, next_to=next_to))
+    return out
+
+
+def _read_expect(c: ConfigChecker, data: Mapping[str, Any]) -> list[ExpectedSurprise]:
+    out: list[ExpectedSurprise] = []
+    for p, t in c.tables(data, "expect", ""):
+        c.unknown_keys(t, p, _EXPECT_KEYS)
+        level = c.integer(t, "level", p)
+        if level is not None and level not in _LEVELS:
+            c.error(f"{p}.level", f"expected a surprise level 1, 2 or 3, got {level}")
+            level = None
+        channel = c.string(t, "channel", p)
+        if level is None or channel is None:
+            continue
+        out.append(ExpectedSurprise(level=level, channel=channel))
     return out

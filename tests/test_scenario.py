@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
-from forethought.architecture.interfaces import ObjectPerturbation, Scenario, SensorNoise
+from forethought.architecture.interfaces import (
+    ExpectedSurprise,
+    ObjectPerturbation,
+    Push,
+    Scenario,
+    SensorNoise,
+)
 from forethought.architecture.interfaces.errors import EmbodimentError
 from forethought.architecture.scenario import load_scenario, shipped_scenarios
 
@@ -142,7 +149,7 @@ def test_duplicates_and_star_pushes_are_errors(tmp_path: Path) -> None:
         'object = "cube"\ntime = 4', 'object = "*"\ntime = 4')
     msgs = errors_of(tmp_path, text)
     assert has(msgs, "perturb[2].object", "object 'cube' is already perturbed at perturb[1]")
-    assert has(msgs, "push[1].object", "a push acts on one object")
+    assert has(msgs, "push[1].object", "a push at a time acts on one object", "with `within`")
 
 
 def test_errors_carry_line_numbers(tmp_path: Path) -> None:
@@ -152,3 +159,82 @@ def test_errors_carry_line_numbers(tmp_path: Path) -> None:
     (d,) = info.value.diagnostics
     assert text.splitlines()[d.line - 1] == "size_scale = -1.1"
     assert str(d).startswith(f"{tmp_path / 'scn.toml'}:{d.line}:1: perturb[1].size_scale: ")
+
+
+SUITE = """format = 1
+name = "suite"
+
+[[perturb]]
+object = "cube"
+yaw_offset = 0.5
+fixed = true
+
+[[push]]
+object = "*"
+within = 0.2
+move = [0.0, 0.04, 0.0]
+duration = 0.3
+
+[[obstacle]]
+name = "stranger"
+shape = "box"
+size = [0.04, 0.04, 0.04]
+next_to = "cube"
+position = [0.0, -0.09]
+
+[[expect]]
+level = 3
+channel = "object_visible:*"
+"""
+
+
+def test_perturbation_suite_keys(tmp_path: Path) -> None:
+    s = load_scenario(write(tmp_path, SUITE))
+    (p,) = s.perturbations
+    assert (p.yaw_offset, p.fixed, p.missing) == (0.5, True, False)
+    (push,) = s.pushes
+    assert push == Push(object="*", time=0.0, force=(0.0, 0.0, 0.0), duration=0.3,
+                        within=0.2, move=(0.0, 0.04, 0.0))
+    (o,) = s.obstacles
+    assert o.next_to == "cube"
+    assert o.position == pytest.approx((0.0, -0.09, 0.02))  # standing: z is its half height
+    assert s.expect == (ExpectedSurprise(level=3, channel="object_visible:*"),)
+
+
+def test_suite_scenarios_are_shipped_with_their_expectations() -> None:
+    from forethought.architecture.bench_suite import PERTURBATIONS
+
+    shipped = shipped_scenarios()
+    for name in PERTURBATIONS:
+        scenario = load_scenario(name)
+        assert scenario.expect, f"{name}: no [[expect]]"
+        header = shipped[name].read_text().split("format = 1")[0]
+        assert "Should raise" in header and "Perturbs" in header, name
+    assert load_scenario("rotated_object").perturbations[0].yaw_offset == pytest.approx(
+        math.radians(30.0))
+    assert load_scenario("stuck_object").perturbations[0].fixed is True
+    assert load_scenario("missing_object").perturbations[0].missing is True
+    (push,) = load_scenario("pushed_object").pushes
+    assert push.move == (0.0, 0.04, 0.0) and push.within is not None
+
+
+def test_suite_keys_errors_all_at_once(tmp_path: Path) -> None:
+    text = (SUITE.replace("yaw_offset = 0.5", "yaw_offset = 30")
+            .replace("fixed = true", "fixed = true\nmissing = true")
+            .replace("within = 0.2", "within = 0")
+            .replace("duration = 0.3", "duration = 0.3\nforce = [1.0, 0.0, 0.0]")
+            .replace('position = [0.0, -0.09]', 'position = [0.0, -0.09, 0.1]')
+            .replace("level = 3", "level = 4")
+            + '\n[[push]]\nobject = "cube"\ntime = 1.0\n'
+            + '\n[[expect]]\nlevel = 1\nchanel = "x"\n')
+    msgs = errors_of(tmp_path, text)
+    assert has(msgs, "perturb[0].yaw_offset", "within [-pi, pi] rad, got 30 rad", "0.5236")
+    assert has(msgs, "perturb[0].fixed", "both missing and fixed")
+    assert has(msgs, "push[0].within", "must be > 0 m")
+    assert has(msgs, "push[0].move", "either force (N) or move (m), not both")
+    assert has(msgs, "push[1].force", "required key is missing", "move")
+    assert has(msgs, "obstacle[0].position", "with next_to, expected 2 values", "got 3")
+    assert has(msgs, "expect[0].level", "expected a surprise level 1, 2 or 3, got 4")
+    assert has(msgs, "expect[1].chanel", "unknown key (did you mean 'channel'?)")
+    assert has(msgs, "expect[1].channel", "required key is missing")
+    assert len(msgs) == 9, msgs

@@ -48,6 +48,7 @@ from forethought.architecture.interfaces.robot_spec import (
     WorkcellSpec,
 )
 from forethought.architecture.interfaces.scenario import (
+    ExpectedSurprise,
     ObjectPerturbation,
     Push,
     Scenario,
@@ -85,6 +86,7 @@ __all__ = [
     "ConditionKind",
     "ControllerSpec",
     "EmbodimentSpec",
+    "ExpectedSurprise",
     "GripperCommand",
     "GripperSpec",
     "GripperState",

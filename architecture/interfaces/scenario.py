@@ -18,16 +18,28 @@ class ObjectPerturbation:
     size_scale: float = 1.0
     position_offset: Vec3 = (0.0, 0.0, 0.0)  # m, world frame
     missing: bool = False  # the object is not there at all
+    yaw_offset: float = 0.0  # rad, about the world z axis through the object's centre
+    fixed: bool = False  # held to the table by a fixed constraint: it cannot be lifted
 
 
 @dataclass(frozen=True)
 class Push:
-    """An external force applied to an object in the real world."""
+    """An external force on an object in the real world, or an external hand sliding it.
+
+    It starts at ``time`` or, with ``within``, at the first control period at
+    or after ``time`` in which some robot link is at most ``within`` from the
+    object (the hand approaching it). It then acts for ``duration``: the
+    ``force`` at the object's centre or, with ``move``, a slide of the object
+    by ``move`` at constant speed (the object is carried along a straight line,
+    whatever its mass and friction, as a person's hand would shift it).
+    """
 
     object: str
-    time: float  # s of simulated time after the episode starts
-    force: Vec3  # N, world frame
+    time: float  # s of simulated time after the episode starts (the earliest start)
+    force: Vec3  # N, world frame; (0, 0, 0) with move
     duration: float = 0.1  # s
+    within: float | None = None  # m: wait for a robot link this close to the object
+    move: Vec3 | None = None  # m, world frame: slide the object by this much instead
 
 
 @dataclass(frozen=True)
@@ -47,6 +59,21 @@ class UnforeseenObject:
     orientation: Quat = (0.0, 0.0, 0.0, 1.0)
     seen_within: float = 0.5
     color: tuple[float, float, float, float] = (0.2, 0.3, 0.8, 1.0)
+    #: An object of the task ("*": its first one): ``position``'s x and y are then offsets
+    #: from that object's position (z stays world frame).
+    next_to: str | None = None
+
+
+@dataclass(frozen=True)
+class ExpectedSurprise:
+    """A surprise a scenario is meant to raise: its level and channel (a pattern).
+
+    ``channel`` is matched with :func:`fnmatch.fnmatchcase` (``object_position:*``
+    matches every object's position channel).
+    """
+
+    level: int
+    channel: str
 
 
 @dataclass(frozen=True)
@@ -68,3 +95,5 @@ class Scenario:
     pushes: tuple[Push, ...] = ()
     obstacles: tuple[UnforeseenObject, ...] = ()
     noise: SensorNoise = field(default_factory=SensorNoise)
+    #: The surprises it should raise (documentation that ``forethought bench`` checks).
+    expect: tuple[ExpectedSurprise, ...] = ()
