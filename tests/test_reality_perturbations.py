@@ -85,7 +85,7 @@ def test_displaced_and_rotated() -> None:
 def test_oversized_collision_shape_mass_and_height() -> None:
     with reality("oversized_object") as w:
         assert box_extents(w, "cube") == pytest.approx((0.07, 0.07, 0.07))
-        assert dynamics(w, "cube")[0] == pytest.approx(0.1 * 1.4 ** 3)
+        assert dynamics(w, "cube")[0] == pytest.approx(0.1)  # only the size differs
         w.step(None, 15)
         assert w.object_pose("cube").position[2] == pytest.approx(0.035, abs=1e-3)  # on the table
 
