@@ -213,21 +213,22 @@ def _state_printer(quiet: bool) -> Any:
     return show
 
 
-def _summary(result: Any, trace: Path | None) -> None:
+def _summary(result: Any, trace: Path | None, out: Any = None) -> None:
+    out = out or sys.stdout
     rtf = result.sim_time / result.wall_time if result.wall_time > 0 else 0.0
     verdict = "SUCCESS" if result.success else ("FAULT" if result.fault else "FAILED")
     print(f"result: {verdict} (final outcome: {result.outcome}); "
           f"{result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall "
-          f"({rtf:.1f}x real time); {len(result.surprises)} surprise(s)")
+          f"({rtf:.1f}x real time); {len(result.surprises)} surprise(s)", file=out)
     if result.conditions:
         conds = ", ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in result.conditions.items())
-        print(f"conditions: {conds}")
+        print(f"conditions: {conds}", file=out)
     if result.fault:
-        print(f"fault: {result.fault}")
+        print(f"fault: {result.fault}", file=out)
     if getattr(result, "failure", None):
-        print(f"failure: {result.failure}")
+        print(f"failure: {result.failure}", file=out)
     if trace is not None:
-        print(f"trace: {trace}")
+        print(f"trace: {trace}", file=out)
 
 
 def _default_trace(task: str, embodiment: str, scenario: str, seed: int) -> Path:
@@ -250,10 +251,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                            wait=args.connect_timeout)
     else:
         ctx = local_robot(loaded, args.seed, args.listen)
-    _report_compiled(loaded.compiled)
+    text = sys.stderr if args.json else sys.stdout  # with --json, stdout is the document's
+    _report_compiled(loaded.compiled, choices_to_stderr=args.json)
+    truth = None
     with ctx as parts:
         bus, robot = parts[0], parts[1]
-        if not args.quiet:
+        if not args.quiet and not args.json:
             roles = ", ".join(f"{r}->{a}" for r, a in sorted(loaded.embodiment.roles.items()))
             print(f"forethought: task '{loaded.task.name}' on '{loaded.embodiment.name}' "
                   f"(roles {roles}), scenario '{loaded.scenario.name}', seed {args.seed}"
@@ -263,13 +266,31 @@ def cmd_run(args: argparse.Namespace) -> int:
             result = run_episode(
                 loaded, robot, seed=args.seed, predict=not args.no_predict,
                 real_time=args.real_time, trace_path=trace, bus=bus,
-                on_state=_state_printer(args.quiet), max_state_entries=args.max_states,
-                stop_requested=stop_requested,
+                on_state=_state_printer(args.quiet or args.json),
+                max_state_entries=args.max_states, stop_requested=stop_requested,
             )
-    _summary(result, trace)
+        if args.json and len(parts) > 2:  # the real world is in this process: its truth
+            from forethought.architecture.bench_suite import true_values
+
+            truth = true_values(parts[2].inner, parts[2].inner.scene)
+    _summary(result, trace, text)
+    if args.json:
+        from forethought.architecture.bench_suite import run_document
+
+        _print_json(run_document(loaded, result, trace, truth, args.seed))
     if result.fault:
         return EXIT_FAULT
     return EXIT_OK if result.success else EXIT_FAILED
+
+
+def _print_json(doc: Any) -> None:
+    import json
+
+    from forethought.architecture.trace import to_json
+
+    json.dump(to_json(doc), sys.stdout, allow_nan=False, indent=1)
+    sys.stdout.write("\n")
+    sys.stdout.flush()
 
 
 @contextmanager
@@ -337,7 +358,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from forethought.architecture.bench import bench
 
-    return bench(args.task, args.embodiment, args.episodes, args.scenario, args.seed, args.role)
+    return bench(args.task, args.embodiment, args.episodes, args.scenario, args.seed, args.role,
+                 suite=args.suite, only=args.only, as_json=args.json,
+                 keep_traces=Path(args.keep_traces) if args.keep_traces else None)
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -467,6 +490,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--real-time", action="store_true",
                    help="pace the episode to the wall clock (for a real robot, or to watch)")
     r.add_argument("--quiet", action="store_true", help="print only the summary")
+    r.add_argument("--json", action="store_true",
+                   help="print one JSON document of the episode on stdout (docs/bench-json.md); "
+                        "the summary goes to stderr")
     r.add_argument("--max-states", type=_positive, default=100, metavar="N",
                    help="states the episode may enter before it counts as stuck in a loop "
                         "(a task failure, exit 1; default 100)")
@@ -483,6 +509,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("task", metavar="TASK")
     episode_args(b)
     b.add_argument("--episodes", type=_positive, default=10)
+    b.add_argument("--suite", metavar="NAME",
+                   help="run every scenario of a suite instead of --scenario: perturbations "
+                        "(docs/scenarios.md)")
+    b.add_argument("--only", action="append", default=[], metavar="NAME[,NAME]",
+                   help="with --suite: only these of its scenarios (repeatable)")
+    b.add_argument("--json", action="store_true",
+                   help="print one JSON document on stdout (docs/bench-json.md); the text "
+                        "goes to stderr")
+    b.add_argument("--keep-traces", metavar="DIR",
+                   help="keep each episode's trace in DIR (TASK-EMB-SCENARIO-seedN.jsonl)")
     b.set_defaults(func=cmd_bench)
 
     bp = sub.add_parser("bench-plan", help="time the posture problems Pa and Pb on random "
