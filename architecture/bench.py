@@ -22,6 +22,7 @@ cooperative controller's time per step from a short closed loop of
 from __future__ import annotations
 
 import json
+import shutil
 import statistics
 import sys
 import tempfile
@@ -131,11 +132,23 @@ def bench(task: str, embodiment: str, episodes: int, scenario: str = "nominal",
     rows_all: list[tuple[str, dict[str, Any]]] = []
     failed = 0
     for one in loaded:
-        entry, ok = _bench_scenario(one, episodes, seed, out, keep_traces,
-                                    header=f"(roles {mapping}), ")
+        try:
+            entry, ok = _bench_scenario(one, episodes, seed, out, keep_traces,
+                                        header=f"(roles {mapping}), ")
+        except InputError as err:
+            if suite is None:
+                raise
+            # A scenario of a suite that does not fit this task (an obstacle inside one of
+            # its objects): said, and the suite goes on with the others.
+            print(f"  not run: {err}", file=out, flush=True)
+            entry = {"name": one.scenario.name, "description": one.scenario.description,
+                     "expect": [{"level": x.level, "channel": x.channel}
+                                for x in one.scenario.expect],
+                     "episodes": [], "summary": None, "error": str(err)}
+            ok = 0
         failed += episodes - ok
         doc["scenarios"].append(entry)
-        rows_all.append((one.scenario.name, entry["summary"]))
+        rows_all.append((one.scenario.name, entry["summary"] or {"error": entry["error"]}))
     print(f"loading and compiling: {load_s:.2f} s ({len(loaded)} scenario(s), once)",
           file=out, flush=True)
     if suite is not None:
@@ -175,20 +188,29 @@ def _bench_scenario(loaded: Loaded, episodes: int, seed: int, out: TextIO,
                     keep_traces: Path | None, header: str) -> tuple[dict[str, Any], int]:
     """Episodes of one scenario: the table of each (to ``out``), the JSON entry and how
     many succeeded."""
-    rows = []
-    records: list[dict[str, Any]] = []
-    channels: Counter[str] = Counter()
     print(f"bench: task '{loaded.task.name}' on '{loaded.embodiment.name}' {header}"
           f"scenario '{loaded.scenario.name}', seeds {seed}..{seed + episodes - 1}", file=out)
     print(f"  {'seed':>4} {'ok':>3} {'sim s':>7} {'wall s':>7} {'RTF':>6} {'predict':>8} "
           f"{'physics':>8} {'bus':>6} {'tree+':>6} {'surpr':>5}", file=out)
-    figures: list[dict[str, float]] = []
     tmp = Path(tempfile.mkdtemp(prefix="forethought-bench-"))
+    try:
+        return _run_scenario(loaded, episodes, seed, out, keep_traces or tmp,
+                             keep=keep_traces is not None)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _run_scenario(loaded: Loaded, episodes: int, seed: int, out: TextIO, traces: Path,
+                  keep: bool) -> tuple[dict[str, Any], int]:
+    rows = []
+    records: list[dict[str, Any]] = []
+    channels: Counter[str] = Counter()
+    figures: list[dict[str, float]] = []
     s0 = time.perf_counter()
     for k in range(episodes):
         s = seed + k
         stem = f"{loaded.task.name}-{loaded.embodiment.name}-{loaded.scenario.name}-seed{s}"
-        trace = (keep_traces or tmp) / f"{stem}.jsonl"
+        trace = traces / f"{stem}.jsonl"
         with local_robot(loaded, s) as (_bus, robot, timed):
             bus0 = getattr(robot, "bus_seconds", 0.0)
             phys0 = timed.seconds
@@ -200,7 +222,7 @@ def _bench_scenario(loaded: Loaded, episodes: int, seed: int, out: TextIO,
             truth = true_values(timed.inner, timed.inner.scene)
         events = read_trace(trace).events
         carry = carry_figures(trace)
-        if keep_traces is None:
+        if not keep:
             trace.unlink()
         if carry:
             figures.append(carry)
@@ -209,7 +231,7 @@ def _bench_scenario(loaded: Loaded, episodes: int, seed: int, out: TextIO,
         timings = {"predict": predict, "physics": physics, "bus": bus, "tree": rest}
         record = episode_record(result, events, truth, seed=s, wall_time=wall,
                                 timings=timings, expect=loaded.scenario.expect)
-        if keep_traces is not None:
+        if keep:
             record["trace"] = str(trace)
         if carry:
             record["carry"] = {k.removeprefix("skill:"): v for k, v in carry.items()}
@@ -226,7 +248,6 @@ def _bench_scenario(loaded: Loaded, episodes: int, seed: int, out: TextIO,
         if not result.success:
             print(f"       why: {why_failed(result)}", file=out, flush=True)
     scenario_wall = time.perf_counter() - s0
-    tmp.rmdir()
     n = len(rows)
     succ = sum(1 for r in rows if r[0])
     sims = [r[1] for r in rows]

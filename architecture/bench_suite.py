@@ -250,7 +250,10 @@ SUMMARY_HEADER = (f"  {'scenario':<18} {'detected':>8} {'as doc.':>7} {'success'
 
 
 def summary_line(name: str, summary: Mapping[str, Any]) -> str:
-    """One row of the suite's table (the text twin of ``summary``)."""
+    """One row of the suite's table (the text twin of ``summary``; ``{"error": ...}`` for a
+    scenario that could not run on the task)."""
+    if "error" in summary:
+        return f"  {name:<18} not run: {summary['error']}"
     n = summary["episodes"]
     w = summary["worst_belief_error"]
     seen = ", ".join(f"L{c['level']} {c['channel']} x{c['count']}" for c in summary["channels"])

@@ -37,6 +37,8 @@ A scenario (DESIGN.md, "Predict, act, perceive") is a TOML file::
     seen_within = 0.5        # m: vision sees it once any robot link is this close
     next_to = "cube"         # optional, an object of the task ("*": its first object):
                              # position = [dx, dy] is then from that object, on the table
+    gap = 0.04               # m, optional with next_to: position is then a direction only,
+                             # and the obstacle stands this far from the object's side
 
     [[expect]]               # any number: the surprises the scenario should raise
     level = 1                # 1, 2 or 3
@@ -90,7 +92,7 @@ _NOISE_KEYS = ("vision_position", "force", "joint_position")
 _PERTURB_KEYS = ("object", "mass_scale", "friction_scale", "size_scale", "position_offset",
                  "missing", "yaw_offset", "fixed")
 _PUSH_KEYS = ("object", "time", "within", "force", "move", "duration")
-_OBSTACLE_KEYS = ("name", "shape", "size", "position", "rpy", "seen_within", "next_to")
+_OBSTACLE_KEYS = ("name", "shape", "size", "position", "rpy", "seen_within", "next_to", "gap")
 _EXPECT_KEYS = ("level", "channel")
 #: Surprise levels (seed 003 fig. 3.1; architecture/interfaces/surprise.py).
 _LEVELS = (1, 2, 3)
@@ -254,8 +256,17 @@ def _read_obstacles(c: ConfigChecker, data: Mapping[str, Any]) -> list[Unforesee
                                      f"'{next_to}', standing on the table), in m, got "
                                      f"{len(position)}")
             position = None
+        gap = c.number(t, "gap", p, unit="m", ge=0) if "gap" in t else None
+        if "gap" in t and "next_to" not in t:
+            c.error(f"{p}.gap", "a gap is from an object: give next_to too")
+            gap = None
+        if gap is not None and position is not None and not any(position[:2]):
+            c.error(f"{p}.position", "with gap, [dx, dy] is the direction from the object; "
+                                     "it must not be [0, 0]")
+            position = None
         if None in (name, shape, size, position, rpy, within) or ("next_to" in t
-                                                                   and next_to is None):
+                                                                   and next_to is None) or (
+                "gap" in t and gap is None):
             continue
         assert name is not None and shape is not None and size is not None
         assert position is not None and rpy is not None and within is not None
@@ -266,7 +277,8 @@ def _read_obstacles(c: ConfigChecker, data: Mapping[str, Any]) -> list[Unforesee
             position = (position[0], position[1], vertical_half_extent(spec))
         out.append(UnforeseenObject(name=name, shape=kind, size=size,
                                     position=(position[0], position[1], position[2]),
-                                    orientation=quat, seen_within=within, next_to=next_to))
+                                    orientation=quat, seen_within=within, next_to=next_to,
+                                    gap=gap))
     return out
 
 

@@ -155,7 +155,11 @@ OBSTACLE_FRICTION = 0.5
 def obstacle_position(obstacle: UnforeseenObject, scene: SceneSpec,
                       scenario: str) -> tuple[float, float, float]:
     """Where an obstacle's centre is, m, world frame: its ``position``, or, ``next_to`` an
-    object of ``scene`` ("*": the first one), that object's x, y plus its (dx, dy).
+    object of ``scene`` ("*": the first one), that object's x, y plus its (dx, dy); with a
+    ``gap``, (dx, dy) is a direction ``u`` (normalised) and the distance between the centres
+    is ``h_o(u) + h_b(u) + gap``, ``h(u) = |u_x| a_x + |u_y| a_y`` with ``a`` the half sizes
+    of each body's world-aligned bounding box (:func:`bounding_half_extents`): the boxes
+    are ``gap`` apart along ``u`` (exactly so along x or y).
 
     Raises :class:`InputError` naming the scenario and obstacle for an unknown object.
     """
@@ -169,8 +173,23 @@ def obstacle_position(obstacle: UnforeseenObject, scene: SceneSpec,
             f"scenario '{scenario}', obstacle '{obstacle.name}': next_to '{obstacle.next_to}' "
             f"is not an object of the task{did_you_mean(obstacle.next_to, names)}; its "
             f"objects: {', '.join(names) or 'none'}")
-    ox, oy, _ = next(o for o in scene.objects if o.name == ref).pose.position
-    return (ox + x, oy + y, z)
+    spec = next(o for o in scene.objects if o.name == ref)
+    ox, oy, _ = spec.pose.position
+    if obstacle.gap is None:
+        return (ox + x, oy + y, z)
+    norm = math.hypot(x, y)
+    ux, uy = x / norm, y / norm
+    a = bounding_half_extents(spec.shape, spec.size, spec.pose.orientation)
+    b = bounding_half_extents(obstacle.shape, obstacle.size, obstacle.orientation)
+    d = (abs(ux) * (a[0] + b[0]) + abs(uy) * (a[1] + b[1])) + obstacle.gap
+    return (ox + d * ux, oy + d * uy, z)
+
+
+def bounding_half_extents(shape: str, size: tuple[float, ...],
+                          orientation: tuple[float, float, float, float]) -> np.ndarray:
+    """(3,) half sizes, m, of the world-aligned box around a body: ``|R| e``, with ``e``
+    its half extents in its own axes (:func:`object_half_extents`) and ``R`` its rotation."""
+    return np.abs(quat_to_matrix(orientation)) @ object_half_extents(shape, size)
 
 
 def add_unforeseen(world: PhysicsWorld, obstacle: UnforeseenObject, scenario: str) -> None:

@@ -15,10 +15,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from forethought.architecture.interfaces import Push, Scenario
+from forethought.architecture.interfaces import (
+    ObjectSpec,
+    Pose,
+    Push,
+    Scenario,
+    SceneSpec,
+    UnforeseenObject,
+)
 from forethought.architecture.interfaces.errors import InputError
+from forethought.architecture.interfaces.geometry import quat_from_rpy
 from forethought.architecture.runner import load_all
-from forethought.simulator.reality import RealWorld, build_reality
+from forethought.simulator.reality import RealWorld, build_reality, obstacle_position
 
 CUBE = (0.1, 0.0, 0.025)  # m: where the task declares it
 
@@ -102,10 +110,26 @@ def test_missing_body_is_gone_and_seen_as_not_visible() -> None:
 def test_extra_body_stands_fixed_next_to_the_cube() -> None:
     with reality("extra_object") as w:
         assert "stranger" in w.object_names()
-        assert w.object_pose("stranger").position == pytest.approx((0.1, -0.09, 0.02))
+        # 4 cm between the sides along +x: 0.1 + 0.025 + 0.04 + 0.02
+        assert w.object_pose("stranger").position == pytest.approx((0.185, 0.0, 0.02))
         assert box_extents(w, "stranger") == pytest.approx((0.04, 0.04, 0.04))
         assert dynamics(w, "stranger")[0] == 0.0  # static
         assert "stranger" not in w.observe_objects()  # not seen from the home posture
+
+
+def test_gap_is_between_the_bounding_boxes_of_any_object() -> None:
+    bar = ObjectSpec("bar", "box", (0.14, 0.04, 0.05), 0.1, 1.0,
+                     Pose((0.1, 0.2, 0.025), quat_from_rpy((0.0, 0.0, math.pi / 2))))
+    mug = ObjectSpec("mug", "cylinder", (0.03, 0.1), 0.1, 1.0, Pose((0.0, 0.0, 0.05)))
+    scene = SceneSpec(objects=(bar, mug))
+    stranger = UnforeseenObject("s", "box", (0.04, 0.06, 0.04), (1.0, 0.0, 0.02),
+                                next_to="*", gap=0.03)
+    # The bar is turned 90 degrees: 4 cm wide along x. 0.02 + 0.02 + 0.03 from its centre.
+    assert obstacle_position(stranger, scene, "t") == pytest.approx((0.17, 0.2, 0.02))
+    beside_mug = replace(stranger, next_to="mug", position=(0.0, -2.0, 0.02))
+    assert obstacle_position(beside_mug, scene, "t") == pytest.approx((0.0, -0.09, 0.02))
+    plain = replace(stranger, next_to="mug", gap=None, position=(0.05, 0.01, 0.02))
+    assert obstacle_position(plain, scene, "t") == pytest.approx((0.05, 0.01, 0.02))
 
 
 def test_extra_object_next_to_an_unknown_object_is_a_located_error() -> None:

@@ -225,6 +225,7 @@ def test_suite_keys_errors_all_at_once(tmp_path: Path) -> None:
             .replace("duration = 0.3", "duration = 0.3\nforce = [1.0, 0.0, 0.0]")
             .replace('position = [0.0, -0.09]', 'position = [0.0, -0.09, 0.1]')
             .replace("level = 3", "level = 4")
+            .replace('name = "stranger"', 'name = "stranger"\ngap = -0.01')
             + '\n[[push]]\nobject = "cube"\ntime = 1.0\n'
             + '\n[[expect]]\nlevel = 1\nchanel = "x"\n')
     msgs = errors_of(tmp_path, text)
@@ -237,4 +238,11 @@ def test_suite_keys_errors_all_at_once(tmp_path: Path) -> None:
     assert has(msgs, "expect[0].level", "expected a surprise level 1, 2 or 3, got 4")
     assert has(msgs, "expect[1].chanel", "unknown key (did you mean 'channel'?)")
     assert has(msgs, "expect[1].channel", "required key is missing")
-    assert len(msgs) == 9, msgs
+    assert has(msgs, "obstacle[0].gap", "must be >= 0 m")
+    assert len(msgs) == 10, msgs
+    alone = errors_of(tmp_path, SUITE.replace('next_to = "cube"', "gap = 0.04"))
+    assert alone == ["obstacle[0].gap: a gap is from an object: give next_to too"]
+    still = errors_of(tmp_path, SUITE.replace('next_to = "cube"', 'next_to = "cube"\ngap = 0.04')
+                      .replace("position = [0.0, -0.09]", "position = [0, 0]"))
+    assert still == ["obstacle[0].position: with gap, [dx, dy] is the direction from the "
+                     "object; it must not be [0, 0]"]

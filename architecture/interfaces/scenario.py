@@ -62,6 +62,9 @@ class UnforeseenObject:
     #: An object of the task ("*": its first one): ``position``'s x and y are then offsets
     #: from that object's position (z stays world frame).
     next_to: str | None = None
+    #: m, with ``next_to``: ``position``'s (x, y) is then only a direction, and the obstacle
+    #: stands this far from the object's side along it (their bounding boxes this far apart).
+    gap: float | None = None
 
 
 @dataclass(frozen=True)
