@@ -40,9 +40,9 @@ from forethought.architecture.bench_suite import (
     scenario_summary,
     summary_line,
     true_values,
+    why_failed,
 )
 from forethought.architecture.bench_suite import fmt_error as _fmt
-from forethought.architecture.executor import EpisodeResult
 from forethought.architecture.interfaces.errors import Diagnostic, InputError, did_you_mean
 from forethought.architecture.runner import Loaded, load_all, local_robot, run_episode, versions
 from forethought.architecture.trace import read_trace, to_json
@@ -71,20 +71,6 @@ def carry_figures(trace: Path) -> dict[str, float]:
             v = float(value) * (100.0 if name == "skill:clearance" else 1.0)
             out[name] = worst(out.get(name, v), v)
     return out
-
-
-def why_failed(result: EpisodeResult) -> str:
-    """One line on why an episode did not succeed: its fault, its failure, or the last
-    state that did not end in success (with its message), or the unmet conditions."""
-    if result.fault:
-        return f"fault: {result.fault}"
-    if result.failure:
-        return f"failure: {result.failure}"
-    bad = [r for r in result.states if r.actual != "success" and r.path != "(start)"]
-    if bad:
-        return f"state {bad[-1].path} ({bad[-1].skill}): {bad[-1].actual}: {bad[-1].message}"
-    unmet = [k for k, v in result.conditions.items() if not v]
-    return f"conditions not met: {', '.join(unmet) or 'none'}; outcome {result.outcome}"
 
 
 def _print_carry(figures: list[dict[str, float]], embodiment: str, out: TextIO) -> None:

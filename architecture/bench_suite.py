@@ -162,6 +162,20 @@ def matches(expect: Sequence[ExpectedSurprise], level: int, channel: str) -> boo
     return any(x.level == level and fnmatch.fnmatchcase(channel, x.channel) for x in expect)
 
 
+def why_failed(result: EpisodeResult) -> str:
+    """One line on why an episode did not succeed: its fault, its failure, or the last
+    state that did not end in success (with its message), or the unmet conditions."""
+    if result.fault:
+        return f"fault: {result.fault}"
+    if result.failure:
+        return f"failure: {result.failure}"
+    bad = [r for r in result.states if r.actual != "success" and r.path != "(start)"]
+    if bad:
+        return f"state {bad[-1].path} ({bad[-1].skill}): {bad[-1].actual}: {bad[-1].message}"
+    unmet = [k for k, v in result.conditions.items() if not v]
+    return f"conditions not met: {', '.join(unmet) or 'none'}; outcome {result.outcome}"
+
+
 def episode_record(result: EpisodeResult, events: Sequence[Mapping[str, Any]],
                    truth: Mapping[str, Mapping[str, Any]] | None, *, seed: int,
                    wall_time: float, timings: Mapping[str, float],
@@ -177,6 +191,7 @@ def episode_record(result: EpisodeResult, events: Sequence[Mapping[str, Any]],
         "success": result.success,
         "fault": result.fault,
         "failure": result.failure,
+        "why": None if result.success else why_failed(result),
         "conditions": dict(result.conditions),
         "states": len(result.states),
         "sim_time": result.sim_time,
