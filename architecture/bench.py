@@ -21,6 +21,7 @@ cooperative controller's time per step from a short closed loop of
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import statistics
@@ -117,10 +118,14 @@ def bench(task: str, embodiment: str, episodes: int, scenario: str = "nominal",
     }
     rows_all: list[tuple[str, dict[str, Any]]] = []
     failed = 0
+    document = sys.stdout
     for one in loaded:
         try:
-            entry, ok = _bench_scenario(one, episodes, seed, out, keep_traces,
-                                        header=f"(roles {mapping}), ")
+            # With --json, stdout is the document's alone: whatever a library prints there
+            # (qpOASES' banner, through casadi, on its first solve) goes to stderr.
+            with contextlib.redirect_stdout(out):
+                entry, ok = _bench_scenario(one, episodes, seed, out, keep_traces,
+                                            header=f"(roles {mapping}), ")
         except InputError as err:
             if suite is None:
                 raise
@@ -146,9 +151,9 @@ def bench(task: str, embodiment: str, episodes: int, scenario: str = "nominal",
             print(summary_line(name, summary), file=out)
         out.flush()
     if as_json:
-        json.dump(to_json(doc), sys.stdout, allow_nan=False, indent=1)
-        sys.stdout.write("\n")
-        sys.stdout.flush()
+        json.dump(to_json(doc), document, allow_nan=False, indent=1)
+        document.write("\n")
+        document.flush()
     return 0 if failed == 0 else 1
 
 

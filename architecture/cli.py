@@ -8,6 +8,7 @@ Exit codes: 0 the task succeeded (or the input is valid), 1 the task failed,
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import os
@@ -262,7 +263,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"(roles {roles}), scenario '{loaded.scenario.name}', seed {args.seed}"
                   f"{', no prediction' if args.no_predict else ''}"
                   f"{', real time' if args.real_time else ''}")
-        with _signals_stop_the_episode() as stop_requested:
+        # With --json, stdout is the document's alone: what a library prints there (qpOASES'
+        # banner, through casadi) goes to stderr.
+        with _signals_stop_the_episode() as stop_requested, \
+                contextlib.redirect_stdout(text):
             result = run_episode(
                 loaded, robot, seed=args.seed, predict=not args.no_predict,
                 real_time=args.real_time, trace_path=trace, bus=bus,
