@@ -28,6 +28,7 @@ from forethought.architecture.bench_suite import (
 from forethought.architecture.cli import main
 from forethought.architecture.interfaces import ExpectedSurprise
 from forethought.architecture.trace import read_trace
+from forethought.statemachines import task_path
 
 
 def update(obj: str, field: str, old: Any, new: Any, how: str = "estimated") -> dict[str, Any]:
@@ -182,3 +183,22 @@ def test_json_documents_match_the_traces(tmp_path: Path,
     assert math.isfinite(h["belief_errors"]["cube"]["position"]["error"])
     (m,) = missing["episodes"]
     assert not m["success"] and missing["summary"]["detected_as_expected"] == 1
+
+
+def test_a_suite_scenario_that_does_not_fit_the_task_is_reported(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # A second cube where extra_object's stranger would stand (4 cm off the first's +x side).
+    text = Path(task_path("pick_and_place")).read_text()
+    text = text.replace('<marker name="goal"', '<object name="neighbour" shape="box" '
+                        'size="0.05 0.05 0.05" mass="0.1" friction="1.0" '
+                        'position="0.19 0.0 0.025" rpy="0 0 0"/>\n    <marker name="goal"')
+    task = tmp_path / "crowded.xml"
+    task.write_text(text)
+    code = main(["bench", str(task), "--embodiment", "panda", "--episodes", "1", "--suite",
+                 "perturbations", "--only", "extra_object", "--json"])
+    out = capsys.readouterr()
+    assert code == 1  # no episode of it succeeded, and nothing crashed
+    (entry,) = json.loads(out.out)["scenarios"]
+    assert entry["episodes"] == [] and entry["summary"] is None
+    assert "obstacle 'stranger'" in entry["error"] and "inside neighbour" in entry["error"]
+    assert "extra_object       not run: scenario 'extra_object'" in out.err
