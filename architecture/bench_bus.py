@@ -230,8 +230,10 @@ def _attack(endpoint: str) -> None:
                 # zenoh's rx cap (--rx-max) drops the message unanswered: the query times out
                 kind = "accepted" if ok else "dropped" if reply == b"Timeout" else \
                     json.loads(reply).get("kind")
-                if kind not in ("bus", "dropped"):
-                    raise RuntimeError(f"{label}: expected a bus error, got {reply[:200]!r}")
+                # "denied": the attacker holds no claim, so a step that parses is refused
+                # before its fields are read (n = 10000); the node's driver's n: test_bus_limits
+                if kind not in ("bus", "denied", "dropped"):
+                    raise RuntimeError(f"{label}: expected a refusal, got {reply[:200]!r}")
             rejections[label] = {"median_ms": round(statistics.median(times), 2),
                                  "max_ms": round(max(times), 2), "reply": kind}
         print(json.dumps(rejections), flush=True)
