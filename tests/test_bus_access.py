@@ -44,11 +44,16 @@ def _close(*buses: Bus) -> None:
         assert run_bounded(bus.close, CLOSE_BOUND)[0], "Bus.close hung"
 
 
+#: The session of the running robot_node, by robot name: what the node itself sees.
+NODE_BUS: dict[str, Bus] = {}
+
+
 @contextmanager
 def robot_node(listen: str, config: Path) -> Iterator[tuple[str, object]]:
     """A RobotNode around a MockRobot behind ``config``; yields (endpoint, the mock)."""
     robot = make_mock()
     bus = Bus(listen=[listen], config=config)
+    NODE_BUS[NAME] = bus
     try:
         with RobotNode(bus, robot, name=NAME):
             (endpoint,) = bus.locators()
@@ -113,6 +118,15 @@ def assert_reads_but_cannot_command(watcher: Bus, driver: Bus, robot: object) ->
     got = telemetry.get(timeout=2.0)
     assert got is not None and got[1]["time"] == pytest.approx(stepped.time)
     assert watcher.query(_key("state"), timeout=1.0)["time"] == pytest.approx(stepped.time)
+    # Nor can it pose as a driver: the node watches the driver's liveliness token to hold
+    # the robot when the driver dies, and a token declared by the watcher never reaches it.
+    fake = watcher.declare_token(_key("driver/posing-as-a-driver"))
+    try:
+        time.sleep(0.3)
+        seen = NODE_BUS[NAME].alive_tokens(_key("driver/*"), timeout=1.0)
+        assert seen == [_key(f"driver/{driving.driver}")], seen
+    finally:
+        watcher.release(fake)
     return driving
 
 
