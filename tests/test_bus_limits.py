@@ -410,3 +410,33 @@ def test_replies_are_read_within_the_same_limits() -> None:
                 bus.query("test/odd", timeout=BOUND)
         finally:
             queryable.undeclare()
+
+
+def test_the_driver_tries_again_when_a_flood_fills_the_queue() -> None:
+    """A query refused "busy" (never queued) is sent again within the driver's timeout."""
+    release = threading.Event()
+    entered = threading.Event()
+    state = codec.state_to_dict(make_mock().read_state())
+
+    def slow_state(_request: object) -> object:
+        entered.set()
+        release.wait(BOUND)
+        return state
+
+    keys = robot_keys("busy")
+    with Bus() as bus:
+        bus.declare_token(keys.alive)
+        bus.serve(keys.info, lambda _r: {"control_dt": 1.0 / 60.0, "arms": ["arm"],
+                                          "max_step_periods": 60})
+        service = bus.serve(keys.state, slow_state, capacity=1)
+        remote = RemoteRobot(bus, "busy", timeout=BOUND, claim=False)
+        first = bus._session.get(keys.state, timeout=BOUND)  # the worker holds this one
+        assert entered.wait(BOUND)
+        waiting = bus._session.get(keys.state, timeout=BOUND)  # and this fills the queue
+        threading.Timer(0.3, release.set).start()
+        t0 = time.monotonic()
+        assert remote.read_state().time == pytest.approx(state["time"])
+        assert service.refused["busy"] >= 1 and remote.busy_retries == service.refused["busy"]
+        assert 0.25 < time.monotonic() - t0 < BOUND
+        for replies in (first, waiting):
+            assert replies.recv().ok is not None

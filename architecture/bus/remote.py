@@ -43,6 +43,9 @@ class StepMismatch(RuntimeFault):
     """A step reply that does not continue the episode: wrong ``seq`` or wrong clock."""
 
 
+#: s between tries of a query the node refused "busy" (its queue full), within the timeout.
+BUSY_RETRY = 0.01
+
 class RemoteRobot:
     """A robot served by a robot node on ``bus`` under the name ``robot``.
 
@@ -95,6 +98,7 @@ class RemoteRobot:
         self.clock_tolerance = clock_tolerance
         self.bus_seconds = 0.0
         self.round_trips = 0
+        self.busy_retries = 0  # queries sent again after the node's queue refused them "busy"
         self.driver = bus.zid
         self._claim_token: str | None = None
         self._liveliness: Token | None = None
@@ -149,8 +153,22 @@ class RemoteRobot:
         if self._watch.lost:
             raise self._gone()
         t0 = time.perf_counter()
+        wait = self.timeout if timeout is None else timeout
         try:
-            return self.bus.query(key, obj, timeout=self.timeout if timeout is None else timeout)
+            while True:
+                try:
+                    return self.bus.query(key, obj, timeout=wait)
+                except (CommandRejected, RuntimeFault, Denied):
+                    raise
+                except BusError as exc:
+                    # "busy": the node's queue for this key was full (a flood from other
+                    # sessions) and it refused the query unread, before it was queued or
+                    # counted, so sending it again is safe, a step included.
+                    left = wait - (time.perf_counter() - t0)
+                    if f"{key}: busy:" not in str(exc) or left <= BUSY_RETRY:
+                        raise
+                    self.busy_retries += 1
+                    time.sleep(BUSY_RETRY)
         except (CommandRejected, RuntimeFault, Denied):
             raise
         except BusError as exc:
