@@ -144,7 +144,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_tasks(args: argparse.Namespace) -> int:
-    """The shipped tasks: name, file, and the first line of their description."""
+    """The shipped tasks: name, file and description."""
     from forethought.architecture.taskformat import load_task
     from forethought.statemachines import shipped_tasks
 

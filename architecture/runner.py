@@ -346,7 +346,7 @@ def run_episode(
 
     episode_id = f"{loaded.task.name}-{uuid.uuid4().hex[:8]}"
     events_key = keys.episode_events(episode_id)
-    history: list[dict[str, Any]] = []  # every event so far, for late-joining watchers
+    history: list[dict[str, Any]] = []  # with a bus: every event so far, for late joiners
 
     with ExitStack() as stack:
         writer = stack.enter_context(_open_trace(trace_path)) if trace_path is not None else None
@@ -354,8 +354,8 @@ def run_episode(
         def sink(event: str, **fields: Any) -> None:
             record = writer.write(event, **fields) if writer is not None else \
                 {"event": event, **to_json(fields)}
-            history.append(record)  # before it is published: a live event is in the history
             if bus is not None:
+                history.append(record)  # before it is published: a live event is in it
                 bus.publish(events_key, record)
 
         if bus is not None:

@@ -13,7 +13,7 @@ that Groot2 opens: one ``<BehaviorTree>`` whose nodes are
 
 * ``StateMachine`` (a control node; port ``initial``): runs one child state at
   a time and follows transitions by outcome (:class:`compiler.StateMachine`);
-* ``State`` (a decorator; ports ``id`` and ``transitions``, e.g.
+* ``State`` (a decorator; ports ``state``, its id, and ``transitions``, e.g.
   ``"success->lift;failure->failed"``, a bounded one as
   ``"failure->retry(max=2,then=failed)"``): one state of its machine;
 * an action state's ``Sequence`` of ``Predict`` (port ``skill``), the skill

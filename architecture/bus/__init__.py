@@ -30,7 +30,7 @@ lists every key expression and payload. The bus knows robots only through
 """
 
 from forethought.architecture.bus import codec
-from forethought.architecture.bus.codec import Denied
+from forethought.architecture.bus.codec import Busy, Denied
 from forethought.architecture.bus.config import (
     LEASE,
     BusConfig,
@@ -69,6 +69,7 @@ __all__ = [
     "PREFIX",
     "Bus",
     "BusConfig",
+    "Busy",
     "Denied",
     "LivelinessWatch",
     "Publisher",

@@ -23,7 +23,7 @@ Arrays are JSON lists of numbers, in the joint order of the embodiment's
                        at most 1 s of control periods: info's "max_step_periods")
                       plus the driver's "token" and "seq" (the claim, at the end)
     step reply        RobotState plus "seq": int (the step's sequence number)
-    error reply       {"kind": "rejected" | "fault" | "denied" | "bus" | "input" | "error",
+    error reply       {"kind": "rejected" | "fault" | "denied" | "busy" | "bus" | "input" | "error",
                        "type": exception class name, "message": str}
 
 Non-finite numbers. Standard JSON has no NaN or infinity, so a non-finite
@@ -590,11 +590,17 @@ class Denied(BusError):
     token is wrong, or its step sequence number is not the next one (kind ``denied``)."""
 
 
+class Busy(BusError):
+    """A request the robot node refused unread because that key's queue was full (kind
+    ``busy``): it was never queued nor counted, so the sender may send it again."""
+
+
 #: error-reply kinds, most specific class first
 _KINDS: tuple[tuple[type[BaseException], str], ...] = (
     (CommandRejected, "rejected"),
     (RuntimeFault, "fault"),
     (Denied, "denied"),
+    (Busy, "busy"),
     (BusError, "bus"),
     (InputError, "input"),
 )
@@ -628,6 +634,8 @@ def error_from_payload(data: bytes | None, key: str) -> Exception:
         return RuntimeFault(message)
     if kind == "denied":
         return Denied(f"{key}: denied: {message}")
+    if kind == "busy":
+        return Busy(message)
     return BusError(f"{key}: the remote side failed ({d.get('type', kind)}): {message}")
 
 

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from forethought.architecture.bus import codec
-from forethought.architecture.bus.codec import Denied
+from forethought.architecture.bus.codec import Busy, Denied
 from forethought.architecture.bus.keys import robot_keys
 from forethought.architecture.bus.session import Bus, Token
 from forethought.architecture.interfaces import ObjectObservation, RobotCommand, RobotState
@@ -158,14 +158,11 @@ class RemoteRobot:
             while True:
                 try:
                     return self.bus.query(key, obj, timeout=wait)
-                except (CommandRejected, RuntimeFault, Denied):
-                    raise
-                except BusError as exc:
-                    # "busy": the node's queue for this key was full (a flood from other
-                    # sessions) and it refused the query unread, before it was queued or
-                    # counted, so sending it again is safe, a step included.
-                    left = wait - (time.perf_counter() - t0)
-                    if f"{key}: busy:" not in str(exc) or left <= BUSY_RETRY:
+                except Busy:
+                    # The node's queue for this key was full (a flood from other sessions)
+                    # and it refused the query unread, before it was queued or counted, so
+                    # sending it again is safe, a step included.
+                    if wait - (time.perf_counter() - t0) <= BUSY_RETRY:
                         raise
                     self.busy_retries += 1
                     time.sleep(BUSY_RETRY)

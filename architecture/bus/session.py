@@ -139,7 +139,7 @@ class Service:
                                                                      self.max_bytes)), self.key)
             elif self._queue.qsize() >= self.capacity:
                 self.refused["busy"] += 1
-                _reply_error(query, BusError(
+                _reply_error(query, codec.Busy(
                     f"{self.key}: busy: {self.capacity} queries are already waiting; "
                     "try again later"), self.key)
             else:
